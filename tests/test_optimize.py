@@ -15,7 +15,7 @@ from busopt.optimize import (
     TABLE6_PAIRS,
     LoadCase,
     OptimizeSettings,
-    _Run,
+    Run,
     frequencies,
     run_optimize,
     sags,
@@ -48,7 +48,7 @@ def _fresh_peak(bus, design, speeds, seat):
 
 def _jacobian_errors(settings, cfg, design=None, v_lim=None):
     """Largest relative error of every NLP constraint Jacobian column against central differences."""
-    run = _Run(cfg, settings, lambda m: None)
+    run = Run(cfg, settings, lambda m: None)
     p, solver = run.p, run.solver
     design = p.full_design([np.mean(p.box[n]) for n in p.design_names]) if design is None else design
     if p.max_speed:
@@ -123,7 +123,7 @@ def test_optimum_no_worse_than_a_fine_grid_and_equal_to_a_fresh_simulation():
     cfg = _cfg(speeds=(6.0,))
     result = run_optimize(cfg, OptimizeSettings(scan_points=7, starts=2))
     assert result["success"], result["message"]
-    run = _Run(cfg, OptimizeSettings(), lambda m: None)
+    run = Run(cfg, OptimizeSettings(), lambda m: None)
     p = run.p
     kf = np.linspace(*p.box["k_front"], 25)
     kr = np.linspace(*p.box["k_rear"], 25)

@@ -1,0 +1,206 @@
+"""IPOPT over a selection of sample rows: the epigraph NLP of one exchange round."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from ..comfort import crossing_comfort_function
+from ..simulate import OUTPUT_ROW
+from ..speed_limit import THREADS
+from .problem import DESIGN, Problem, frequencies, sags
+
+SCALE = {"k_front": 1e5, "k_rear": 1e5, "c_front": 1e4, "c_rear": 1e4, "speed_limit": 1.0, "gamma": 1.0}
+IPOPT_OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+#: Samples join the NLP where |value| reaches this fraction of the current peak or bound (and
+#: their neighbours): a peak that drifts along the samples as the design changes stays inside.
+CANDIDATE_FRACTION = 0.6
+NEIGHBOURS = 2
+
+
+def widen(idx: np.ndarray, n: int) -> set:
+    """The sample indices ``idx`` and ``NEIGHBOURS`` samples either side, within ``[0, n)``."""
+    out = set()
+    for i in idx:
+        out.update(range(max(0, i - NEIGHBOURS), min(n, i + NEIGHBOURS + 1)))
+    return out
+
+
+class Solver:
+    """IPOPT over the currently selected rows; rebuilt when the selection grows."""
+
+    def __init__(self, problem: Problem):
+        self.p = problem
+        s = problem.settings
+        self.names = list(problem.design_names) + (["speed_limit"] if problem.max_speed else ["gamma"])
+        self.scales = np.array([SCALE[n] for n in self.names])
+        opts = {
+            "ipopt.print_level": 0,
+            "print_time": False,
+            "ipopt.sb": "yes",
+            "ipopt.hessian_approximation": "limited-memory",
+            "ipopt.mu_strategy": "adaptive",
+            "ipopt.tol": s.tol,
+            "ipopt.max_iter": s.max_iter,
+            "error_on_fail": False,
+        }
+        opts.update(s.nlpsol_options)
+        self.options = opts
+
+    def bounds(self):
+        p = self.p
+        lo = [p.bounds[n][0] for n in p.design_names]
+        hi = [p.bounds[n][1] for n in p.design_names]
+        if p.max_speed:
+            lo.append(p.v_range[0])
+            hi.append(p.v_range[1])
+        else:
+            lo.append(0.0)
+            hi.append(np.inf)
+        return np.array(lo) / self.scales, np.array(hi) / self.scales
+
+    def build(self, selection: dict, max_iter: int | None = None):
+        """An nlpsol over ``selection`` {series index: sample indices}; returns solver and row map."""
+        p = self.p
+        x = ca.MX.sym("x", len(self.names))
+        phys = [x[i] * self.scales[i] for i in range(len(self.names))]
+        design = [ca.MX(v) for v in p.start_design]
+        for i, name in enumerate(p.design_names):
+            design[DESIGN.index(name)] = phys[i]
+        top = phys[-1]  # gamma, or v_lim
+        g, lbg, ubg, rows = [], [], [], []  # rows: (kind, key, scale) per block
+        # Simulations: per route, only scenarios with selected samples.
+        Ys = {}
+        for r, crossing in enumerate(p.crossings):
+            active = sorted({p.series[k].scenario for k in selection if p.series[k].route == r and len(selection[k])})
+            if not active:
+                continue
+            B = ca.horzcat(*[p.bus_vector(design, p.scenarios(r)[j][1]) for j in active])
+            V = ca.horzcat(*[p.scenario_speed(r, j, top) for j in active])
+            fn = crossing.function if len(active) == 1 else crossing.function.map(len(active), "thread", min(THREADS, len(active)))
+            Y = fn(B, V, crossing.road)
+            M = None
+            if p.metric_seats:
+                cf = crossing_comfort_function(p.model, crossing.structure, p.cfg.options.weighted_integrator_key,
+                                               p.metric_seats)
+                cf = cf if len(active) == 1 else cf.map(len(active), "thread", min(THREADS, len(active)))
+                M = cf(B, V, crossing.road)[{"weighted_rms": 0, "vdv": 1}[p.metric]]
+            for pos, j in enumerate(active):
+                Ys[(r, j)] = (Y, pos * crossing.n_samples, M, pos)
+        for k in sorted(selection):
+            idx = sorted(selection[k])
+            if not idx:
+                continue
+            ser = p.series[k]
+            Y, offset, M, column = Ys[(ser.route, ser.scenario)]
+            crossing = p.crossings[ser.route]
+            if ser.quantity[0] == "metric":
+                val = M[p.metric_seats.index(ser.quantity[1]), column]
+                n = 1
+                if ser.kind == "objective":
+                    g += [val - top, val + top]
+                    lbg += [-np.inf, 0.0]
+                    ubg += [0.0, np.inf]
+                    rows.append(("objective", ser.key, 1.0, 2))
+                else:
+                    g.append(val / ser.bound)
+                    lbg.append(-1.0)
+                    ubg.append(1.0)
+                    rows.append(("series", ser.key, 1.0 / ser.bound, 1))
+                continue
+            if ser.quantity[0] == "seat":
+                w = ser.quantity[1] / p.L
+                value = (1 - w) * Y[OUTPUT_ROW["ddz_front"], :] + w * Y[OUTPUT_ROW["ddz_rear"], :]
+                rate = (1 - w) * Y[OUTPUT_ROW["jerk_front"], :] + w * Y[OUTPUT_ROW["jerk_rear"], :]
+            else:
+                axle = ser.quantity[1]
+                value = Y[OUTPUT_ROW[f"z_{axle}"], :] - Y[OUTPUT_ROW[f"y_{axle}"], :]
+                rate = Y[OUTPUT_ROW[f"dz_{axle}"], :] - Y[OUTPUT_ROW[f"dy_{axle}"], :]
+            speed = p.scenario_speed(ser.route, ser.scenario, top)
+            val = ca.vec(value[[offset + i for i in idx]])
+            # Between neighbouring selected samples of one phase, the cubic Hermite interpolant of
+            # the exact value and rate at 1/3 and 2/3: the bound then holds between samples too
+            # (to ~1/9 of the sampled maximum's error), which matters at low speed.
+            pairs = [i for i in idx if i + 1 in selection[k] and i + 1 not in crossing.phase_starts]
+            if pairs:
+                a0 = value[[offset + i for i in pairs]]
+                a1 = value[[offset + i + 1 for i in pairs]]
+                h = ca.DM(np.diff(crossing.x)[pairs]).T / speed
+                m0 = rate[[offset + i for i in pairs]] * h
+                m1 = rate[[offset + i + 1 for i in pairs]] * h
+                for u in (1 / 3, 2 / 3):
+                    h00, h10 = (2 * u - 3) * u * u + 1, ((u - 2) * u + 1) * u
+                    h01, h11 = (3 - 2 * u) * u * u, (u - 1) * u * u
+                    val = ca.vertcat(val, ca.vec(h00 * a0 + h10 * m0 + h01 * a1 + h11 * m1))
+            n = val.shape[0]
+            if ser.kind == "objective":
+                g += [val - top, val + top]
+                lbg += [-np.inf] * n + [0.0] * n
+                ubg += [0.0] * n + [np.inf] * n
+                rows.append(("objective", ser.key, 1.0, 2 * n))
+            else:
+                g.append(val / ser.bound)
+                lbg += [-1.0] * n
+                ubg += [1.0] * n
+                rows.append(("series", ser.key, 1.0 / ser.bound, n))
+        s = p.settings
+        for load in range(len(p.load_vectors)):
+            vec = p.bus_vector(design, load)
+            if s.sag_bounds is not None:
+                lo, hi = s.sag_bounds
+                for axle, value in enumerate(sags(vec)):
+                    g.append(value / hi)
+                    lbg.append(lo / hi)
+                    ubg.append(1.0)
+                    rows.append(("sag", (load, axle), 1.0 / hi, 1))
+            if s.frequency_bounds is not None:
+                lo, hi = s.frequency_bounds
+                for mode, value in enumerate(frequencies(p.model, vec)):
+                    g.append(value)
+                    lbg.append(lo)
+                    ubg.append(hi)
+                    rows.append(("frequency", (load, mode), 1.0, 1))
+        f = -top if p.max_speed else top
+        nlp = {"x": x, "f": f, "g": ca.vertcat(*g)}
+        options = dict(self.options)
+        if max_iter is not None:
+            options["ipopt.max_iter"] = int(max_iter)
+        options.update(p.settings.nlpsol_options)
+        solver = ca.nlpsol("busopt_design", "ipopt", nlp, options)
+        return solver, np.array(lbg), np.array(ubg), rows
+
+    def trust_region(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Physical bounds of one exchange round around ``x`` (max-speed-limit): stiffness within a
+        factor 2, damping within a quarter of its range, the speed within 3 m/s."""
+        lo, hi = (b * self.scales for b in self.bounds())
+        tlo, thi = lo.copy(), hi.copy()
+        for i, name in enumerate(self.names):
+            if name.startswith("k_"):
+                tlo[i], thi[i] = x[i] / 2.0, x[i] * 2.0
+            elif name.startswith("c_"):
+                span = 0.25 * (hi[i] - lo[i])
+                tlo[i], thi[i] = x[i] - span, x[i] + span
+            elif name == "speed_limit":
+                tlo[i], thi[i] = x[i] - 3.0, x[i] + 3.0
+        return np.maximum(lo, tlo), np.minimum(hi, thi)
+
+    def solve(self, solver, lbg, ubg, x0, box=None):
+        lbx, ubx = self.bounds()
+        if box is not None:
+            lbx, ubx = box[0] / self.scales, box[1] / self.scales
+        x0 = np.clip(np.asarray(x0, float) / self.scales, lbx, ubx)
+        result = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        stats = solver.stats()
+        x = np.asarray(result["x"]).ravel()
+        full_lo, full_hi = self.bounds()
+        gap = 1e-7 * np.maximum(1.0, np.abs(x))
+        at_box = bool(np.any(((x - lbx <= gap) & (lbx > full_lo + gap)) | ((ubx - x <= gap) & (ubx < full_hi - gap))))
+        return {
+            "at_box": at_box,
+            "x": np.asarray(result["x"]).ravel() * self.scales,
+            "lam_g": np.asarray(result["lam_g"]).ravel(),
+            "lam_x": np.asarray(result["lam_x"]).ravel(),
+            "status": stats["return_status"],
+            "iterations": int(stats.get("iter_count", 0)),
+        }
+

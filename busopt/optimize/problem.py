@@ -1,0 +1,408 @@
+"""The design problem: scenarios, design variables, bounds, the rows an NLP can bound, and their
+numeric evaluation for batches of designs (no NLP here)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..bus import ParameterError
+from ..config import DEFAULT_SEATS
+from ..loads import GRAVITY
+from ..models.common import parameter_vector
+from ..simulate import SolverOptions, hermite_peak, seat_name
+from ..speed_limit import Crossing, road_names
+from .settings import OptimizeSettings
+
+#: The design variables a run may free, in the order of a design 4-vector.
+DESIGN = ("k_front", "k_rear", "c_front", "c_rear")
+UNIT = {"k_front": "N/m", "k_rear": "N/m", "c_front": "N s/m", "c_rear": "N s/m", "speed_limit": "m/s"}
+
+
+def scan_tolerances(options: SolverOptions) -> SolverOptions:
+    """The options of the seeding scans: reltol 1e-6 and abstol 1e-8 (or the run's, if looser).
+
+    A scan only ranks designs; on the paper's bus it ranked the same local minima in the same order
+    as at 1e-10 with values within 1e-4, in 0.57 of the time (measured on a 17 x 17 grid).
+    """
+    return dataclasses.replace(options, reltol=max(options.reltol, 1e-6), abstol=max(options.abstol, 1e-8))
+
+
+def frequencies(model: str, bus_vector) -> list:
+    """Undamped body natural frequencies [Hz], lower then upper, of a bus parameter vector.
+
+    Works on floats and CasADi symbols. ``halfcar``: eigenvalues of ``M^-1 K`` for heave and pitch,
+    ``K = [[kf + kr, kf b - kr c], [kf b - kr c, kf b^2 + kr c^2]]``, ``M = diag(m, I)``. ``paper``:
+    its single mode ``omega^2 = K/M`` (both entries equal).
+    """
+    m, inertia, b, c, kf, kr = (bus_vector[i] for i in range(6))
+    sqrt = ca.sqrt if isinstance(kf, (ca.MX, ca.SX)) else math.sqrt
+    if model == "paper":
+        L = b + c
+        rho = kf * b / (kr * c)
+        omega2 = (kf * L / c) / (m * (c + b * rho) / L)
+        f = sqrt(omega2) / (2 * math.pi)
+        return [f, f]
+    a11 = (kf + kr) / m
+    a22 = (kf * b**2 + kr * c**2) / inertia
+    off = (kf * b - kr * c) ** 2 / (m * inertia)
+    disc = sqrt((a11 - a22) ** 2 + 4 * off)
+    return [sqrt(0.5 * (a11 + a22 - disc)) / (2 * math.pi), sqrt(0.5 * (a11 + a22 + disc)) / (2 * math.pi)]
+
+
+def sags(bus_vector) -> list:
+    """Static deflection ``m_axle g / k`` [m] of the front and the rear axle."""
+    m, _, b, c, kf, kr = (bus_vector[i] for i in range(6))
+    L = b + c
+    return [m * c / L * GRAVITY / kf, m * b / L * GRAVITY / kr]
+
+
+@dataclass
+class Series:
+    """One sampled output of one scenario that the NLP bounds: a seat acceleration or a deflection."""
+
+    kind: str  # "objective", "comfort" or "travel"
+    route: int
+    scenario: int  # index into the route's scenarios
+    quantity: tuple  # ("seat", x_seat) or ("deflection", "front"/"rear")
+    bound: float | None  # comfort limit or travel_max; None for the objective
+    value: float | None = 0.0  # the scenario's speed (None: the variable speed limit)
+    load: int = 0
+
+    @property
+    def key(self) -> tuple:
+        """Identity that survives a rebuild of the series list (max-speed-limit adds speeds)."""
+        return (self.kind, self.route, None if self.value is None else round(self.value, 9), self.load, self.quantity)
+
+
+@dataclass
+class Entry:
+    """A reported constraint: name, sense, bound and unit; rows of the NLP belong to it."""
+
+    name: str
+    kind: str
+    sense: str
+    bound: float
+    unit: str
+    series: tuple | None = None  # key of the series (comfort, travel)
+    load: int | None = None
+    index: int | None = None  # axle / mode / variable index
+
+
+class Problem:
+    """Everything that does not change during a run: scenarios, variables, bounds, constraints."""
+
+    def __init__(self, cfg, settings: OptimizeSettings):
+        self.cfg, self.settings = cfg, settings
+        self.model = cfg.model
+        bus = cfg.bus
+        self.L = bus.wheelbase
+        first, last = bus.body_range
+        seats = tuple(cfg.seats) if cfg.seats is not None else DEFAULT_SEATS
+        self.max_speed = settings.objective == "max-speed-limit"
+        sl = settings.speed_limit
+        self.criterion = sl.criterion(cfg) if self.max_speed else cfg.criterion
+        self.metric = self.criterion.metric
+        # The objective's own metric: the peak at one seat, or the criterion's at the worst seat.
+        self.objective_metric = self.metric if settings.objective == "comfort" else "peak"
+        if self.max_speed:
+            comfort_seats = sl.seats or seats
+        else:
+            comfort_seats = settings.comfort_seats or seats
+        if not comfort_seats:
+            raise ParameterError("optimize needs at least one seat: set [seats] positions")
+        for key, group in (("comfort_seats", comfort_seats), ("objective_seat", (settings.objective_seat,))):
+            for pos in group:
+                if pos is not None and not first <= pos <= last:
+                    raise ParameterError(
+                        f"optimize.{key} contains {pos!r} m, off the body; allowed range is [{first:g}, {last:g}] m"
+                    )
+        self.comfort_seats = tuple(comfort_seats)
+        # |a| is linear in the seat position: only the extreme seats can bind.
+        self.binding_seats = tuple(sorted({min(comfort_seats), max(comfort_seats)}))
+        if settings.objective == "peak":
+            self.objective_seats = (settings.objective_seat if settings.objective_seat is not None else max(seats),)
+        elif settings.objective == "comfort":
+            self.objective_seats = self.binding_seats
+        else:
+            self.objective_seats = ()
+        if self.model == "paper" and (settings.free_damping or bus.c_front or bus.c_rear):
+            raise ParameterError("run.model = 'paper' has no dampers: optimise halfcar, or keep damping zero and fixed")
+
+        # Load cases and their parameter vectors.
+        loads = ([("config", bus)] if settings.include_config_load else []) + [
+            (case.name, case.apply(bus)) for case in settings.load_cases
+        ]
+        self.load_names = [name for name, _ in loads]
+        self.load_vectors = [np.asarray(parameter_vector(b), float) for _, b in loads]
+
+        # Variables.
+        self.design_names = ["k_front", "k_rear"] + (["c_front", "c_rear"] if settings.free_damping else [])
+        bounds = {
+            "k_front": settings.k_front_bounds,
+            "k_rear": settings.k_rear_bounds,
+            "c_front": settings.c_front_bounds,
+            "c_rear": settings.c_rear_bounds,
+        }
+        self.bounds = {name: bounds[name] for name in self.design_names}
+        self.start_design = np.array([getattr(bus, name) for name in DESIGN], float)
+        # The box the scan covers: stiffness bounds intersected with what the sag limits allow.
+        self.box = dict(self.bounds)
+        if settings.sag_bounds is not None:
+            lo_sag, hi_sag = settings.sag_bounds
+            for axle, name in enumerate(("k_front", "k_rear")):
+                loads_axle = [sags(np.r_[v[:4], 1.0, 1.0])[axle] for v in self.load_vectors]  # m_axle g per load
+                k_lo = max(w / hi_sag for w in loads_axle)
+                k_hi = min(w / lo_sag for w in loads_axle)
+                lo, hi = self.bounds[name]
+                if max(lo, k_lo) > min(hi, k_hi):
+                    raise ParameterError(
+                        f"optimize.sag_bounds [{lo_sag:g}, {hi_sag:g}] m need {name} in [{k_lo:.4g}, {k_hi:.4g}] N/m "
+                        f"for every load case, outside optimize.{name}_bounds [{lo:g}, {hi:g}]"
+                    )
+                self.box[name] = (max(lo, k_lo), min(hi, k_hi))
+
+        # Crossings (one per road) and scenarios per road: (speed or fraction, load index).
+        self.road_names = road_names(cfg.routes)
+        self.crossings = [
+            Crossing(route, self.L, cfg.tail, self.model, cfg.options, name)
+            for name, route in zip(self.road_names, cfg.routes)
+        ]
+        # The seeding scans only rank designs: they run at looser tolerances (same sample grid).
+        scan_options = scan_tolerances(cfg.options)
+        self.scan_crossings = [
+            Crossing(route, self.L, cfg.tail, self.model, scan_options, name)
+            for name, route in zip(self.road_names, cfg.routes)
+        ]
+        if self.max_speed:
+            self.humps = []  # fixed speeds below the limit where comfort is imposed too
+            self.speeds = None
+        else:
+            self.speeds = tuple(settings.speeds or cfg.speeds)
+        self.v_range = (sl.v_min, sl.v_max)
+        self.comfort_limit = self.criterion.limit if (self.max_speed or settings.comfort_constraint) else None
+        self._build_series()
+
+    # -- structure ------------------------------------------------------------------------------
+    def scenarios(self, r: int) -> list[tuple[float | None, int]]:
+        """(speed, load) of every scenario of route ``r``; speed None is the variable limit."""
+        values = ([None] + list(self.humps)) if self.max_speed else self.speeds
+        return [(v, load) for v in values for load in range(len(self.load_vectors))]
+
+    def set_humps(self, humps) -> None:
+        """Replace the fixed speeds below the limit (max-speed-limit) and rebuild the rows."""
+        self.humps = sorted({round(float(u), 6) for u in humps})
+        self._build_series()
+
+    def objective_text(self) -> str:
+        """The objective in words, for messages and reports."""
+        if self.max_speed:
+            return "speed limit"
+        if self.settings.objective == "peak":
+            return f"peak |a| at {seat_name(self.objective_seats[0])}"
+        return f"{self.criterion.describe().split(' <=')[0]} at the worst seat"
+
+    def objective_unit(self) -> str:
+        if self.max_speed:
+            return "m/s"
+        return "m/s^2" if self.objective_metric == "peak" else self.criterion.unit
+
+    def scenario_label(self, r: int, j: int, v_lim: float | None = None) -> str:
+        value, load = self.scenarios(r)[j]
+        if value is None:
+            text = f"{self.road_names[r]} at the limit" + (f" {v_lim:.4g} m/s" if v_lim is not None else "")
+        else:
+            text = f"{self.road_names[r]} at {value:.4g} m/s"
+        return text + (f" ({self.load_names[load]})" if len(self.load_vectors) > 1 else "")
+
+    def _build_series(self):
+        s = self.settings
+        self.series: list[Series] = []
+        self.entries: list[Entry] = []
+        same = self.objective_metric == self.metric
+        comfort_rows = [x for x in self.binding_seats if not (same and x in self.objective_seats)]
+        comfort_q = "seat" if self.metric == "peak" else "metric"
+        objective_q = "seat" if self.objective_metric == "peak" else "metric"
+        for r in range(len(self.crossings)):
+            for j, (value, load) in enumerate(self.scenarios(r)):
+                for x in self.objective_seats:
+                    self.series.append(Series("objective", r, j, (objective_q, x), None, value, load))
+                if self.comfort_limit is not None:
+                    for x in comfort_rows:
+                        # At a hump (a fixed speed below the limit) the bound keeps a margin of
+                        # twice the accepted refinement excess: a hump exactly at the threshold
+                        # would end the comfortable band there (the limit is discontinuous).
+                        bound = self.comfort_limit
+                        if self.max_speed and value is not None:
+                            bound *= 1 - 2 * max(s.constraint_tolerance, 1e-4)
+                        self.series.append(Series("comfort", r, j, (comfort_q, x), bound, value, load))
+                if s.travel_max is not None:
+                    for axle in ("front", "rear"):
+                        self.series.append(Series("travel", r, j, ("deflection", axle), s.travel_max, value, load))
+        self.series_index = {ser.key: k for k, ser in enumerate(self.series)}
+        # Reported entries (for max-speed-limit they are labelled at the optimum's speeds later).
+        label = self.criterion.describe().split(" <=")[0]
+        if self.comfort_limit is not None and same and set(self.objective_seats) & set(self.binding_seats):
+            self.entries.append(Entry(
+                f"comfort: {label} at {', '.join(seat_name(x) for x in self.objective_seats)}, "
+                "every scenario", "comfort-objective", "<=", self.comfort_limit, self.criterion.unit))
+        for k, ser in enumerate(self.series):
+            if ser.kind == "comfort":
+                name = f"comfort: {label} at {seat_name(ser.quantity[1])}"
+            elif ser.kind == "travel":
+                name = f"travel: |deflection| at the {ser.quantity[1]} axle"
+            else:
+                continue
+            self.entries.append(Entry(name, ser.kind, "<=", ser.bound, self.criterion.unit if ser.kind == "comfort" else "m",
+                                       ser.key))
+        multi = len(self.load_vectors) > 1
+        for load, lname in enumerate(self.load_names):
+            suffix = f" ({lname})" if multi else ""
+            if s.sag_bounds is not None:
+                for axle, side in enumerate(("front", "rear")):
+                    self.entries.append(Entry(f"sag {side} axle{suffix}", "sag", ">=", s.sag_bounds[0], "m", load=load, index=axle))
+                    self.entries.append(Entry(f"sag {side} axle{suffix}", "sag", "<=", s.sag_bounds[1], "m", load=load, index=axle))
+            if s.frequency_bounds is not None:
+                for mode, mname in enumerate(("bounce (lower mode)", "pitch (upper mode)")):
+                    self.entries.append(Entry(f"natural frequency {mname}{suffix}", "frequency", ">=", s.frequency_bounds[0], "Hz", load=load, index=mode))
+                    self.entries.append(Entry(f"natural frequency {mname}{suffix}", "frequency", "<=", s.frequency_bounds[1], "Hz", load=load, index=mode))
+        for i, name in enumerate(self.design_names):
+            lo, hi = self.bounds[name]
+            self.entries.append(Entry(f"bound {name}", "bound", ">=", lo, UNIT[name], index=i))
+            self.entries.append(Entry(f"bound {name}", "bound", "<=", hi, UNIT[name], index=i))
+        if self.max_speed:
+            self.entries.append(Entry("bound speed_limit", "bound-v", ">=", self.v_range[0], "m/s"))
+            self.entries.append(Entry("bound speed_limit", "bound-v", "<=", self.v_range[1], "m/s"))
+
+    # -- designs ---------------------------------------------------------------------------------
+    def full_design(self, values) -> np.ndarray:
+        """The 4-vector (k_front, k_rear, c_front, c_rear) [SI] of free-variable values."""
+        design = self.start_design.copy()
+        for name, value in zip(self.design_names, values):
+            design[DESIGN.index(name)] = value
+        return design
+
+    def bus_vector(self, design, load: int):
+        """Parameter vector of a design (numbers or CasADi symbols) under a load case."""
+        base = self.load_vectors[load]
+        parts = list(base[:4]) + [design[i] for i in range(4)]
+        if any(isinstance(p, ca.MX) for p in parts):
+            return ca.vertcat(*parts)
+        return np.asarray(parts, float)
+
+    def scenario_speed(self, r: int, j: int, v_lim=None):
+        value, _ = self.scenarios(r)[j]
+        return v_lim if value is None else value
+
+    # -- numeric evaluation ----------------------------------------------------------------------
+    def simulate_designs(self, designs, v_lims=None, scan: bool = False) -> list:
+        """Every scenario of every route for a batch of designs: per route ``Y[row, design, scenario, sample]``.
+
+        ``scan``: at the scan's looser tolerances (:func:`scan_tolerances`).
+        """
+        designs = np.atleast_2d(np.asarray(designs, float))
+        n = designs.shape[0]
+        out = []
+        for r, crossing in enumerate(self.scan_crossings if scan else self.crossings):
+            scen = self.scenarios(r)
+            B = np.stack([self.bus_vector(d, load) for d in designs for (_, load) in scen], axis=1)
+            V = np.array([
+                self.scenario_speed(r, j, None if v_lims is None else v_lims[i])
+                for i in range(n) for j in range(len(scen))
+            ])
+            Y = crossing.evaluate(B, V)
+            M = None
+            if self.metric_seats:
+                M = crossing.comfort(B, V, self.metric_seats, self.metric).reshape(len(self.metric_seats), n, len(scen))
+            out.append((Y.reshape(Y.shape[0], n, len(scen), crossing.n_samples), V.reshape(n, len(scen)), M))
+        return out
+
+    @property
+    def metric_seats(self) -> tuple:
+        """Seats whose ISO metric (``weighted_rms``/``vdv``) some series needs, in a fixed order."""
+        return tuple(sorted({ser.quantity[1] for ser in self.series if ser.quantity[0] == "metric"}))
+
+    def series_values(self, sims, k: int, refined: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Sampled values ``(design, sample)`` of series ``k`` and its refined peak per design."""
+        ser = self.series[k]
+        Y, V, M = sims[ser.route]
+        if ser.quantity[0] == "metric":  # a whole-crossing metric: one value per crossing
+            f = M[self.metric_seats.index(ser.quantity[1]), :, ser.scenario][:, None]
+            return f, f[:, 0].copy()
+        crossing = self.crossings[ser.route]
+        Yj = Y[:, :, ser.scenario, :]
+        if ser.quantity[0] == "seat":
+            f, df = crossing.seat_motion(Yj, ser.quantity[1])
+        else:
+            f, df = crossing.deflection(Yj, ser.quantity[1])
+        if not refined:
+            return f, np.max(np.abs(f), axis=-1)
+        t = crossing.times(V[:, ser.scenario])
+        return f, hermite_peak(t, f, df, crossing.runs)
+
+    def static_values(self, designs) -> dict:
+        """Sag [m] and natural frequencies [Hz] per design, load case and axle/mode."""
+        designs = np.atleast_2d(designs)
+        sag = np.array([[sags(self.bus_vector(d, load)) for load in range(len(self.load_vectors))] for d in designs])
+        freq = np.array([[frequencies(self.model, self.bus_vector(d, load)) for load in range(len(self.load_vectors))]
+                         for d in designs])
+        return {"sag": sag, "frequency": freq}
+
+    def assess(self, designs, v_lims=None, sims=None, scan: bool = False) -> dict:
+        """Refined objective and every constraint's value for a batch of designs (no NLP)."""
+        designs = np.atleast_2d(np.asarray(designs, float))
+        sims = sims if sims is not None else self.simulate_designs(designs, v_lims, scan)
+        peaks = np.stack([self.series_values(sims, k, refined=True)[1] for k in range(len(self.series))], axis=1) \
+            if self.series else np.zeros((designs.shape[0], 0))
+        static = self.static_values(designs)
+        values = np.zeros((designs.shape[0], len(self.entries)))
+        objective_series = [k for k, s in enumerate(self.series) if s.kind == "objective"]
+        for e, entry in enumerate(self.entries):
+            if entry.kind == "comfort-objective":
+                values[:, e] = peaks[:, objective_series].max(axis=1)
+            elif entry.kind in ("comfort", "travel"):
+                values[:, e] = peaks[:, self.series_index[entry.series]]
+            elif entry.kind == "sag":
+                values[:, e] = static["sag"][:, entry.load, entry.index]
+            elif entry.kind == "frequency":
+                values[:, e] = static["frequency"][:, entry.load, entry.index]
+            elif entry.kind == "bound":
+                values[:, e] = designs[:, DESIGN.index(self.design_names[entry.index])]
+            elif entry.kind == "bound-v":
+                values[:, e] = v_lims if v_lims is not None else np.nan
+        objective = peaks[:, objective_series].max(axis=1) if objective_series else np.full(designs.shape[0], np.nan)
+        return {"objective": objective, "values": values, "violation": self.violation(values), "peaks": peaks}
+
+    def static_violation(self, designs) -> np.ndarray:
+        """Relative violation of the sag, frequency and bound entries only (no simulation)."""
+        designs = np.atleast_2d(np.asarray(designs, float))
+        static = self.static_values(designs)
+        values = np.zeros((designs.shape[0], len(self.entries)))
+        keep = []
+        for e, entry in enumerate(self.entries):
+            if entry.kind == "sag":
+                values[:, e] = static["sag"][:, entry.load, entry.index]
+            elif entry.kind == "frequency":
+                values[:, e] = static["frequency"][:, entry.load, entry.index]
+            elif entry.kind == "bound":
+                values[:, e] = designs[:, DESIGN.index(self.design_names[entry.index])]
+            else:
+                continue
+            keep.append(e)
+        return self.violation(values)[:, keep]
+
+    def violation(self, values) -> np.ndarray:
+        """Relative violation of every entry (positive = violated), ``(design, entry)``."""
+        out = np.zeros_like(values)
+        for e, entry in enumerate(self.entries):
+            scale = max(abs(entry.bound), 1e-12)
+            if entry.sense == "<=":
+                out[:, e] = (values[:, e] - entry.bound) / scale
+            else:
+                out[:, e] = (entry.bound - values[:, e]) / scale
+        return out
+

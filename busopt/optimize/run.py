@@ -1,0 +1,614 @@
+"""A run of :func:`run_optimize`: the batch scan, the IPOPT starts with their exchange rounds, and the
+result (``result.json``)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..speed_limit import KMH, comfort_bands
+from ..simulate import hermite_peak, seat_name
+from .nlp import CANDIDATE_FRACTION, IPOPT_OK, Solver, widen
+from .problem import DESIGN, Problem
+from .settings import OptimizeSettings
+
+#: The paper's Table 6 stiffness groups (front, rear) [N/m].
+TABLE6_PAIRS = (
+    ("paper low ratio 150/100 kN/m", 150_000.0, 100_000.0),
+    ("paper medium ratio 150/150 kN/m", 150_000.0, 150_000.0),
+    ("paper high ratio 100/150 kN/m", 100_000.0, 150_000.0),
+)
+_MAX_ROUNDS = 12
+
+
+def _grid(problem: Problem) -> tuple[np.ndarray, list]:
+    """The scan designs (rows: free values) and the grid axes."""
+    s = problem.settings
+    axes = []
+    for name in problem.design_names:
+        lo, hi = problem.box[name]
+        n = s.scan_points if name.startswith("k_") else s.scan_points_damping
+        if n == 1 or lo == hi:  # one point: the bus's own value, clipped into the box
+            axes.append(np.array([float(np.clip(problem.start_design[DESIGN.index(name)], lo, hi))]))
+        else:
+            axes.append(np.linspace(lo, hi, n))
+    mesh = np.meshgrid(*axes, indexing="ij")
+    return np.stack([m.ravel() for m in mesh], axis=1), axes
+
+
+def _merit(violation: np.ndarray, objective: np.ndarray, tolerance: float, maximise: bool) -> np.ndarray:
+    """One number per design: feasible ones by objective, infeasible ones after, by violation."""
+    worst = np.max(violation, axis=1, initial=0.0)
+    score = -objective if maximise else objective
+    span = np.nanmax(np.abs(score)) + 1.0 if np.isfinite(score).any() else 1.0
+    return np.where(worst > tolerance, 10 * span + worst * span, np.nan_to_num(score, nan=10 * span))
+
+
+def _grid_minima(merit: np.ndarray, shape: tuple) -> list[int]:
+    """Flat indices of the grid's local minima of ``merit`` (all neighbours, diagonals included), best first."""
+    M = merit.reshape(shape)
+    minima = []
+    for idx in np.ndindex(*shape):
+        value = M[idx]
+        neighbours = [
+            tuple(i + d for i, d in zip(idx, delta))
+            for delta in np.ndindex(*(3,) * len(shape))
+            for delta in [tuple(d - 1 for d in delta)]
+            if any(delta)
+        ]
+        if all(
+            not all(0 <= i < n for i, n in zip(nb, shape)) or value <= M[nb]
+            for nb in neighbours
+        ):
+            minima.append(int(np.ravel_multi_index(idx, shape)))
+    return sorted(minima, key=lambda i: merit[i])
+
+
+class Run:
+    def __init__(self, cfg, settings, progress):
+        self.p = Problem(cfg, settings)
+        self.s = settings
+        self.progress = progress
+        self.solver = Solver(self.p)
+        self.started = time.perf_counter()
+
+    # -- max-speed-limit helpers -------------------------------------------------------------------
+    def speed_curves(self, designs) -> tuple[np.ndarray, np.ndarray]:
+        """Worst ratio value/bound of comfort and travel over roads and load cases, per design and
+        speed of a coarse grid of ``speed_points`` over ``[v_min, v_max]`` (refined peaks)."""
+        p = self.p
+        speeds = np.linspace(*p.v_range, self.s.speed_points)
+        n = designs.shape[0]
+        ratio = np.zeros((n, speeds.size))
+        checks = [("seat" if p.metric == "peak" else "metric", x, p.comfort_limit) for x in p.binding_seats]
+        if self.s.travel_max is not None:
+            checks += [("deflection", axle, self.s.travel_max) for axle in ("front", "rear")]
+        for crossing in p.scan_crossings:
+            for load in range(len(p.load_vectors)):
+                B = np.stack([p.bus_vector(d, load) for d in designs for _ in speeds], axis=1)
+                V = np.tile(speeds, n)
+                Y = crossing.evaluate(B, V)
+                t = crossing.times(V)
+                for kind, where, bound in checks:
+                    if kind == "metric":
+                        peak = crossing.comfort(B, V, (where,), p.metric)[0].reshape(n, speeds.size)
+                    else:
+                        f, df = crossing.seat_motion(Y, where) if kind == "seat" else crossing.deflection(Y, where)
+                        peak = hermite_peak(t, f, df, crossing.runs).reshape(n, speeds.size)
+                    ratio = np.maximum(ratio, peak / bound)
+        return speeds, ratio
+
+    def approximate_limits(self, designs) -> tuple[np.ndarray, np.ndarray, list]:
+        """Approximate recommended limit [m/s] per design from :meth:`speed_curves` (linear
+        interpolation of the first crossing; ``v_min`` where already violated there), the
+        violation at ``v_min``, and the humps (grid local maxima of the ratio above 0.7 below the
+        limit) per design."""
+        speeds, ratio = self.speed_curves(designs)
+        n = designs.shape[0]
+        limits = np.full(n, speeds[-1])
+        humps = []
+        for i in range(n):
+            bad = np.flatnonzero(ratio[i] > 1)
+            if bad.size:
+                j = bad[0]
+                if j == 0:
+                    limits[i] = speeds[0]
+                else:
+                    f0, f1 = ratio[i, j - 1] - 1, ratio[i, j] - 1
+                    limits[i] = speeds[j - 1] + (speeds[j] - speeds[j - 1]) * (-f0) / (f1 - f0)
+            r = ratio[i]
+            peaks = [speeds[k] for k in range(1, speeds.size - 1)
+                     if r[k] >= r[k - 1] and r[k] >= r[k + 1] and r[k] >= 0.7 and speeds[k] < limits[i]]
+            humps.append(peaks)
+        return limits, ratio[:, 0] - 1, humps
+
+    def true_limit(self, design) -> tuple[float | None, dict]:
+        """The recommended limit of a design: the worst road's, from the speed-limit search."""
+        p = self.p
+        sl = p.settings.speed_limit
+        seats = p.comfort_seats
+        buses = [p.bus_vector(design, load) for load in range(len(p.load_vectors))]
+        per_road, limits = {}, []
+        for r, crossing in enumerate(p.crossings):
+            found = comfort_bands(crossing, buses, seats, sl, p.criterion.limit, p.metric)
+            per_road[p.road_names[r]] = found
+            limits.append(found["recommended_limit"])
+        if any(lim is None for lim in limits):
+            return None, per_road
+        return min(limits), per_road
+
+    # -- scan ------------------------------------------------------------------------------------
+    def scan(self):
+        p = self.p
+        t0 = time.perf_counter()
+        free, axes = _grid(p)
+        designs = np.array([p.full_design(v) for v in free])
+        humps = None
+        if p.max_speed:
+            limits, v0_violation, humps = self.approximate_limits(designs)
+            viol = np.concatenate([p.static_violation(designs), np.maximum(v0_violation, 0)[:, None]], axis=1)
+            objective = limits
+        else:
+            assessed = p.assess(designs, scan=True)
+            viol, objective = assessed["violation"], assessed["objective"]
+        merit = _merit(viol, objective, self.s.constraint_tolerance, p.max_speed)
+        shape = tuple(a.size for a in axes)
+        minima = _grid_minima(merit, shape)
+        per_design = (self.s.speed_points * len(p.load_vectors) if p.max_speed else len(p.scenarios(0)))
+        n_sims = designs.shape[0] * per_design * len(p.crossings)
+        seconds = time.perf_counter() - t0
+        self.progress(f"optimize: scanned {designs.shape[0]} designs ({n_sims} crossings) in {seconds:.2f} s; "
+                      f"{len(minima)} local minima")
+        return {
+            "free": free, "designs": designs, "axes": axes, "objective": objective, "violation": viol,
+            "merit": merit, "minima": minima, "seconds": seconds, "crossings": n_sims, "humps": humps,
+        }
+
+    # -- one start ---------------------------------------------------------------------------------
+    def select(self, sims, top: float, selection: dict | None) -> tuple[dict, bool]:
+        """Grow ``selection`` by the samples near the local maxima of every series; report whether a
+        sample beyond the current bounds was outside the selection (the exchange is not done)."""
+        p = self.p
+        selection = {k: set(v) for k, v in (selection or {}).items()}
+        violated = False
+        for k, ser in enumerate(p.series):
+            f, _ = p.series_values(sims, k, refined=False)
+            v = np.abs(f[0])
+            bound = top if ser.kind == "objective" else ser.bound
+            chosen = selection.setdefault(k, set())
+            if ser.quantity[0] == "metric":
+                chosen.add(0)
+                continue
+            over = np.flatnonzero(v > bound * (1 + 1e-7) + 1e-12)
+            if over.size and not set(over.tolist()) <= chosen:
+                violated = True
+            cand = np.flatnonzero(v >= CANDIDATE_FRACTION * bound)
+            chosen |= widen(cand, v.size)
+            chosen |= widen(over, v.size) if over.size else set()
+        return selection, violated
+
+    def run_start(self, label: str, design: np.ndarray, v_lim: float | None, humps=()) -> dict:
+        p, solver = self.p, self.solver
+        t0 = time.perf_counter()
+        free = np.array([design[DESIGN.index(n)] for n in p.design_names])
+        lo, hi = (b * solver.scales for b in solver.bounds())
+        free = np.clip(free, lo[:-1], hi[:-1])
+        design = p.full_design(free)
+        if p.max_speed:
+            p.set_humps(humps)
+            top = float(np.clip(v_lim if v_lim is not None else p.v_range[0], *p.v_range))
+            sims = p.simulate_designs(design[None, :], np.array([top]))
+        else:
+            sims = p.simulate_designs(design[None, :])
+            top = self.objective_top(sims)
+        selection, _ = self.select(sims, top, None)
+        iterations, rounds, status = 0, 0, "not started"
+        x = np.r_[free, top]
+        res, violated = None, True
+        while rounds < _MAX_ROUNDS:
+            rounds += 1
+            budget = self.s.max_iter - iterations
+            if budget <= 0:
+                status = "Maximum_Iterations_Exceeded"
+                break
+            nlp, lbg, ubg, rows = solver.build({k: v for k, v in selection.items() if v}, budget)
+            box = solver.trust_region(x) if p.max_speed else None
+            res = solver.solve(nlp, lbg, ubg, x, box)
+            iterations += res["iterations"]
+            status = res["status"]
+            x = res["x"]
+            design = p.full_design(x[:-1])
+            if not p.max_speed:
+                sims = p.simulate_designs(design[None, :])
+                selection, violated = self.select(sims, x[-1], selection)
+                x = np.r_[x[:-1], max(x[-1], self.objective_top(sims))]
+                if not violated:
+                    break
+                continue
+            sims = p.simulate_designs(design[None, :], np.array([x[-1]]))
+            selection, violated = self.select(sims, x[-1], selection)
+            if status not in IPOPT_OK:
+                break
+            if violated or res["at_box"]:  # rows went stale, or the trust region stopped the step
+                violated = True
+                continue
+            limit, per_road = self.true_limit(design)
+            tol = self.s.speed_limit.tolerance
+            if limit is not None and limit >= x[-1] - tol:
+                # Verified; humps above the limit no longer constrain anything.
+                if any(u > x[-1] for u in p.humps):
+                    p.set_humps([u for u in p.humps if u <= x[-1]])
+                    sims = p.simulate_designs(design[None, :], np.array([x[-1]]))
+                    selection, _ = self.select(sims, x[-1], None)
+                    violated = True
+                    continue
+                break
+            # A hump below v_lim exceeds the threshold: impose comfort at its top as well.
+            new = []
+            for found in per_road.values():
+                speeds = np.asarray(found["scan"]["speed"])
+                crit = np.asarray(found["scan"]["criterion"])
+                below = (speeds > (limit if limit is not None else p.v_range[0])) & (speeds < x[-1])
+                if below.any():
+                    new.append(float(speeds[below][np.argmax(crit[below])]))
+            if not new or all(any(abs(u - h) < 1e-6 for h in p.humps) for u in new):
+                violated = True
+                break
+            p.set_humps(list(p.humps) + new)
+            sims = p.simulate_designs(design[None, :], np.array([x[-1]]))
+            selection, _ = self.select(sims, x[-1], None)
+            violated = True
+        n_rows = sum(len(v) for v in selection.values())
+        seconds = time.perf_counter() - t0
+        self.progress(f"optimize: start {label}: IPOPT {status} after {iterations} iterations "
+                      f"({rounds} round(s), {n_rows} sample rows) in {seconds:.2f} s")
+        return {
+            "label": label, "design": design, "v_lim": float(x[-1]) if p.max_speed else None,
+            "status": status, "iterations": iterations, "rounds": rounds, "seconds": seconds,
+            "converged": status in IPOPT_OK and not violated, "lam_g": res["lam_g"], "lam_x": res["lam_x"],
+            "rows": rows, "x_scaled": x / solver.scales, "sample_rows": n_rows,
+            "humps": list(p.humps) if p.max_speed else [],
+        }
+
+    def objective_top(self, sims) -> float:
+        """Largest sampled |value| of the objective series (the epigraph variable's floor)."""
+        p = self.p
+        return max(float(np.max(np.abs(p.series_values(sims, k, False)[0])))
+                   for k, s in enumerate(p.series) if s.kind == "objective")
+
+    # -- reporting ---------------------------------------------------------------------------------
+    def multipliers(self, start: dict) -> np.ndarray:
+        """Price of each entry: objective improvement per unit relaxation of its bound."""
+        p, solver = self.p, self.solver
+        out = np.zeros(len(p.entries))
+        lam = start["lam_g"]
+        pos = 0
+        by_series = {}
+        static = {}
+        for kind, key, scale, n in start["rows"]:
+            block = lam[pos:pos + n]
+            pos += n
+            if kind == "series":
+                by_series[key] = by_series.get(key, 0.0) + float(np.sum(np.abs(block))) * scale
+            elif kind in ("sag", "frequency"):
+                static[(kind, key)] = float(block[0]) * scale
+        for e, entry in enumerate(p.entries):
+            if entry.kind in ("comfort", "travel"):
+                out[e] = by_series.get(entry.series, 0.0)
+            elif entry.kind in ("sag", "frequency"):
+                lam_e = static.get((entry.kind, (entry.load, entry.index)), 0.0)
+                out[e] = max(lam_e, 0.0) if entry.sense == "<=" else max(-lam_e, 0.0)
+            elif entry.kind in ("bound", "bound-v"):
+                i = entry.index if entry.kind == "bound" else len(solver.names) - 1
+                lam_x = float(start["lam_x"][i]) / solver.scales[i]
+                out[e] = max(lam_x, 0.0) if entry.sense == "<=" else max(-lam_x, 0.0)
+            elif entry.kind == "comfort-objective":
+                i = len(solver.names) - 1
+                out[e] = max(float(start["lam_x"][i]), 0.0)
+        return out
+
+    def entry_names(self, v_lim=None) -> list[str]:
+        p = self.p
+        names = []
+        for entry in p.entries:
+            if entry.series is not None:
+                ser = p.series[p.series_index[entry.series]]
+                names.append(f"{entry.name}, {p.scenario_label(ser.route, ser.scenario, v_lim)}")
+            else:
+                names.append(entry.name)
+        return names
+
+    def report_design(self, label: str, design, v_lim=None, multipliers=None) -> dict:
+        """Objective and constraints of one design (fresh simulation, refined peaks)."""
+        p = self.p
+        tol = self.s.constraint_tolerance
+        if p.max_speed:
+            limit, per_road = self.true_limit(design)
+            v_eval = limit if limit is not None else p.v_range[0]
+            assessed = p.assess(design[None, :], v_lims=np.array([v_eval]))
+            objective = limit
+        else:
+            assessed = p.assess(design[None, :])
+            objective = float(assessed["objective"][0])
+        values, violation = assessed["values"][0], assessed["violation"][0]
+        names = self.entry_names(v_eval if p.max_speed else None)
+        constraints = []
+        for e, entry in enumerate(p.entries):
+            if entry.kind == "bound-v" and objective is None:
+                continue
+            value = float(values[e])
+            viol = float(violation[e])
+            item = {
+                "name": names[e],
+                "kind": entry.kind,
+                "value": value,
+                "sense": entry.sense,
+                "bound": entry.bound,
+                "unit": entry.unit,
+                "active": bool(abs(viol) <= max(tol, 1e-6)),
+                "satisfied": bool(viol <= tol),
+            }
+            if multipliers is not None:
+                item["multiplier"] = float(multipliers[e])
+            constraints.append(item)
+        design_dict = {name: float(design[i]) for i, name in enumerate(DESIGN)}
+        out = {
+            "name": label,
+            **design_dict,
+            "ratio": design_dict["k_rear"] / design_dict["k_front"],
+            "objective": objective,
+            "feasible": all(c["satisfied"] for c in constraints if c["kind"] not in ("bound", "bound-v")),
+            "constraints": constraints,
+        }
+        if p.max_speed:
+            out["objective_kmh"] = None if objective is None else objective * KMH
+            out["speed_limits"] = {name: r["recommended_limit"] for name, r in per_road.items()}
+        return out
+
+    def histories(self, start_design, best_design, best_report) -> dict:
+        """Time histories of the objective (or limiting) seat at the optimum's worst scenario."""
+        p = self.p
+        if p.max_speed:
+            v = best_report["objective"] or p.v_range[0]
+            limits = best_report["speed_limits"]
+            r = min(range(len(p.crossings)), key=lambda i: (limits[p.road_names[i]] or 0.0))
+            load, seat = 0, max(p.comfort_seats)
+            speed = v
+        else:
+            assessed = p.assess(best_design[None, :])
+            peaks = assessed["peaks"][0]
+            k = max((k for k, s in enumerate(p.series) if s.kind == "objective"), key=lambda k: peaks[k])
+            ser = p.series[k]
+            r, seat = ser.route, ser.quantity[1]
+            speed, load = p.scenarios(r)[ser.scenario]
+        crossing = p.crossings[r]
+        out = {"road": p.road_names[r], "speed": float(speed), "load_case": p.load_names[load], "seat": seat_name(seat)}
+        for key, design in (("start", start_design), ("optimum", best_design)):
+            Y = crossing.evaluate(p.bus_vector(design, load), [speed])
+            acc, _ = crossing.seat_motion(Y, seat)
+            out[key] = {
+                "t": crossing.times([speed])[0].tolist(),
+                "acceleration": acc[0].tolist(),
+                "deflection_front": crossing.deflection(Y, "front")[0][0].tolist(),
+                "deflection_rear": crossing.deflection(Y, "rear")[0][0].tolist(),
+            }
+        return out
+
+    def landscape(self, scan: dict, best_design) -> dict:
+        """Objective over the (k_front, k_rear) plane with feasibility, from the scan (or a fresh
+        2-D scan at the optimum's damping when damping is free)."""
+        p = self.p
+        if len(p.design_names) == 2:
+            kf, kr = scan["axes"]
+            objective = np.asarray(scan["objective"], float).reshape(kf.size, kr.size)
+            worst = np.max(scan["violation"], axis=1, initial=0.0).reshape(kf.size, kr.size)
+        else:
+            kf = np.linspace(*p.box["k_front"], self.s.scan_points)
+            kr = np.linspace(*p.box["k_rear"], self.s.scan_points)
+            designs = np.array([[a, b, best_design[2], best_design[3]] for a in kf for b in kr])
+            if p.max_speed:
+                objective, v0, _ = self.approximate_limits(designs)
+                worst = np.maximum(v0, 0.0)
+            else:
+                assessed = p.assess(designs, scan=True)
+                objective = assessed["objective"]
+                worst = np.max(assessed["violation"], axis=1, initial=0.0)
+            objective = objective.reshape(kf.size, kr.size)
+            worst = worst.reshape(kf.size, kr.size)
+        return {
+            "k_front": kf.tolist(),
+            "k_rear": kr.tolist(),
+            "objective": [[float(v) if math.isfinite(v) else None for v in row] for row in objective],
+            "feasible": (worst <= self.s.constraint_tolerance).tolist(),
+            "c_front": float(best_design[2]),
+            "c_rear": float(best_design[3]),
+            "note": "refined objective on the scan grid (approximate speed limit for max-speed-limit)",
+        }
+
+
+def _settings_dict(settings: OptimizeSettings) -> dict:
+    out = {}
+    for f in dataclasses.fields(settings):
+        value = getattr(settings, f.name)
+        if f.name == "load_cases":
+            value = [{"name": c.name, **dict(c.changes)} for c in value]
+        elif f.name == "speed_limit":
+            value = dataclasses.asdict(value)
+        elif isinstance(value, tuple):
+            value = list(value)
+        out[f.name] = value
+    return out
+
+
+def run_optimize(cfg, settings: OptimizeSettings = OptimizeSettings(), progress=None) -> dict:
+    """Optimise the suspension of the config's bus over its scenarios (the ``result.json`` content).
+
+    Parameters
+    ----------
+    cfg : RunConfig
+    settings : OptimizeSettings
+    progress : callable(str), optional
+        Receives progress lines (scan, each IPOPT start).
+
+    Returns
+    -------
+    dict
+        ``success`` (bool), ``status`` (IPOPT's), ``message`` (one line; on failure it names the
+        constraint that could not be met), ``k_front``, ``k_rear`` [N/m], ``ratio``, ``c_front``,
+        ``c_rear`` [N s/m], ``objective`` (m/s^2, or m/s for max-speed-limit), ``constraints``
+        (name, value, bound, active, multiplier, ...), ``iterations``, ``seconds``, ``start_won``,
+        ``starts``, ``comparisons`` (the paper's Table 6 pairs and the starting design under the
+        same scenarios), ``scenarios``, ``landscape`` and ``histories`` (figure data), ``settings``.
+        With ``success`` False the design fields hold the best point found.
+
+    Raises
+    ------
+    ParameterError
+        Settings that contradict the config (seats off the body, bounds the sag limits exclude).
+    """
+    progress = progress or (lambda message: None)
+    run = Run(cfg, settings, progress)
+    p = run.p
+    scan = run.scan()
+    starts = []
+    for rank, i in enumerate(scan["minima"][: settings.starts], start=1):
+        v0 = float(scan["objective"][i]) if p.max_speed else None
+        humps = scan["humps"][i] if p.max_speed else ()
+        starts.append((f"scan {rank}", scan["designs"][i], v0, humps))
+    if settings.start_from_bus:
+        # The config's bus, clipped into the scan box (the bounds and what the sag limits allow):
+        # the paper's own springs sag far beyond any bus, and IPOPT wanders from there.
+        start = p.start_design.copy()
+        for name in p.design_names:
+            i = DESIGN.index(name)
+            start[i] = float(np.clip(start[i], *p.box[name]))
+        v0, humps = None, ()
+        if p.max_speed:
+            limits, _, hump_list = run.approximate_limits(start[None, :])
+            v0, humps = float(limits[0]), hump_list[0]
+        starts.append(("bus", start, v0, humps))
+    results = [run.run_start(label, design, v0, humps) for label, design, v0, humps in starts]
+
+    # Judge every start by a fresh simulation with refined peaks (max-speed-limit: with the humps
+    # of that start, so that its multipliers map onto its own rows).
+    judged = []
+    for res in results:
+        if p.max_speed:
+            p.set_humps(res["humps"])
+        report = run.report_design(res["label"], res["design"], res["v_lim"], run.multipliers(res))
+        judged.append((res, report))
+
+    def score(item):
+        res, report = item
+        worst = max((-1e300, *[
+            (c["value"] - c["bound"]) / max(abs(c["bound"]), 1e-12) * (1 if c["sense"] == "<=" else -1)
+            for c in report["constraints"] if c["kind"] not in ("bound", "bound-v")
+        ]))
+        ok = res["converged"] and report["feasible"] and report["objective"] is not None
+        obj = report["objective"]
+        obj_score = (-obj if p.max_speed else obj) if obj is not None else math.inf
+        return (0 if ok else 1, max(worst, 0.0) if not ok else 0.0, obj_score)
+
+    judged.sort(key=score)
+    best_res, best = judged[0]
+    success = best_res["converged"] and best["feasible"] and best["objective"] is not None
+    failing = [c for c in best["constraints"] if not c["satisfied"] and c["kind"] not in ("bound", "bound-v")]
+    design_text = (f"k_front = {best['k_front']:.4g} N/m, k_rear = {best['k_rear']:.4g} N/m"
+                   + (f", c_front = {best['c_front']:.4g}, c_rear = {best['c_rear']:.4g} N s/m" if settings.free_damping else ""))
+    if success:
+        if p.max_speed:
+            message = (f"optimum found: speed limit {best['objective']:.3f} m/s ({best['objective'] * KMH:.1f} km/h) "
+                       f"at {design_text}, ratio {best['ratio']:.3f}")
+        else:
+            message = (f"optimum found: {p.objective_text()} {best['objective']:.4g} {p.objective_unit()} at "
+                       f"{design_text}, ratio {best['ratio']:.3f}")
+    elif p.max_speed and best["objective"] is None:
+        message = (f"infeasible: no design found comfortable even at v_min = {p.v_range[0]:g} m/s "
+                   f"(speed_limit.limit {p.comfort_limit:g} m/s^2); best point {design_text}")
+    elif failing:
+        worst = max(failing, key=lambda c: (c["value"] - c["bound"]) / max(abs(c["bound"]), 1e-12)
+                    * (1 if c["sense"] == "<=" else -1))
+        message = (f"infeasible: {worst['name']} cannot be met: {worst['value']:.4g} {worst['unit']} "
+                   f"{'>' if worst['sense'] == '<=' else '<'} {worst['bound']:g} {worst['unit']} at the best point "
+                   f"({design_text}; IPOPT {best_res['status']})")
+    else:
+        message = (f"not converged: IPOPT {best_res['status']} after {best_res['iterations']} iterations from start "
+                   f"{best_res['label']}; best point {design_text}")
+    progress(f"optimize: {message}")
+
+    if p.max_speed:  # the best start's humps for the histories; the comparisons at their own limits
+        p.set_humps([])
+    comparisons = []
+    bus_design = p.start_design
+    comparisons.append(run.report_design("start (config bus)", bus_design))
+    for name, kf, kr in TABLE6_PAIRS:
+        comparisons.append(run.report_design(name, np.array([kf, kr, bus_design[2], bus_design[3]])))
+
+    scenario_list = []
+    for r in range(len(p.crossings)):
+        for j, (value, load) in enumerate(p.scenarios(r)):
+            entry = {"road": p.road_names[r], "load_case": p.load_names[load]}
+            entry["speed"] = "limit" if value is None else float(value)
+            scenario_list.append(entry)
+
+    result = {
+        "success": bool(success),
+        "status": best_res["status"],
+        "message": message,
+        "objective_name": settings.objective,
+        "objective_text": p.objective_text(),
+        "objective": best["objective"],
+        "objective_unit": p.objective_unit(),
+        "k_front": best["k_front"],
+        "k_rear": best["k_rear"],
+        "ratio": best["ratio"],
+        "c_front": best["c_front"],
+        "c_rear": best["c_rear"],
+        "constraints": best["constraints"],
+        "iterations": best_res["iterations"],
+        "iterations_all_starts": sum(r["iterations"] for r in results),
+        "seconds": None,  # set below
+        "start_won": best_res["label"],
+        "starts": [
+            {"label": res["label"], "status": res["status"], "iterations": res["iterations"], "rounds": res["rounds"],
+             "seconds": res["seconds"], "converged": res["converged"], "feasible": rep["feasible"],
+             "objective": rep["objective"], "k_front": rep["k_front"], "k_rear": rep["k_rear"],
+             "c_front": rep["c_front"], "c_rear": rep["c_rear"]}
+            for res, rep in judged
+        ],
+        "scan": {"designs": int(scan["designs"].shape[0]), "crossings": scan["crossings"], "seconds": scan["seconds"],
+                 "best": {name: float(scan["designs"][scan["minima"][0]][i]) for i, name in enumerate(DESIGN)}
+                 if scan["minima"] else None},
+        "comparisons": comparisons,
+        "scenarios": scenario_list,
+        "model": cfg.model,
+        "bus": dataclasses.asdict(cfg.bus),
+        "seats": {"objective": [seat_name(x) for x in p.objective_seats],
+                  "comfort": [seat_name(x) for x in p.comfort_seats]},
+        "criterion": p.criterion.to_dict(),
+        "units": {"k": "N/m", "c": "N s/m", "objective": p.objective_unit(),
+                  "multiplier": "objective improvement per unit relaxation of the bound"},
+        "settings": _settings_dict(settings),
+    }
+    if p.max_speed:
+        result["objective_kmh"] = best.get("objective_kmh")
+        result["speed_limits"] = best.get("speed_limits")
+    result["landscape"] = run.landscape(scan, np.array([best[n] for n in DESIGN]))
+    result["histories"] = run.histories(bus_design, np.array([best[n] for n in DESIGN]), best)
+    result["seconds"] = time.perf_counter() - run.started
+    return result
+
+
+def write_optimize_outputs(result: dict, folder) -> None:
+    """Write ``result.json``, ``landscape.png`` and ``histories.png`` into ``folder``."""
+    from ..outputs import write_json
+    from ..plotting_design import plot_histories, plot_landscape
+
+    folder = Path(folder)
+    write_json(folder / "result.json", result)
+    plot_landscape(result, folder / "landscape.png")
+    plot_histories(result, folder / "histories.png")

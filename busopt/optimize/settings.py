@@ -1,0 +1,242 @@
+"""The ``[optimize]`` settings and load cases of :func:`busopt.optimize.run_optimize`."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from ..bus import Bus, ParameterError
+from ..speed_limit import SpeedLimitSettings, _check_keys, _number, _seats
+
+OBJECTIVES = ("peak", "comfort", "max-speed-limit")
+_LOAD_FIELDS = ("mass", "pitch_inertia", "cg_to_front_axle", "cg_to_rear_axle", "cg_height")
+
+
+@dataclass(frozen=True)
+class LoadCase:
+    """A loading of the bus: changed mass properties (the wheelbase stays).
+
+    Parameters
+    ----------
+    name : str
+    changes : tuple of (field, value)
+        Bus fields among ``mass`` [kg], ``pitch_inertia`` [kg m^2], ``cg_to_front_axle``,
+        ``cg_to_rear_axle`` [m] (their sum must stay the wheelbase), ``cg_height`` [m].
+    """
+
+    name: str
+    changes: tuple = ()
+
+    def apply(self, bus: Bus) -> Bus:
+        changed = bus.replace(**dict(self.changes))
+        if abs(changed.wheelbase - bus.wheelbase) > 1e-9:
+            raise ParameterError(
+                f"optimize.load_cases {self.name!r}: the wheelbase must stay {bus.wheelbase:g} m "
+                f"(got {changed.wheelbase:g} m); move the CG with cg_to_front_axle and cg_to_rear_axle together"
+            )
+        return changed
+
+
+def _pair(section, key, value, unit, *, positive=False, nonnegative=False):
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise ParameterError(f"{section}.{key} must be [lower, upper] in {unit}, got {value!r}")
+    lo = _number(section, f"{key}", value[0], unit)
+    hi = _number(section, f"{key}", value[1], unit)
+    if positive and lo <= 0:
+        raise ParameterError(f"{section}.{key}: lower {lo:g} {unit} must be > 0")
+    if nonnegative and lo < 0:
+        raise ParameterError(f"{section}.{key}: lower {lo:g} {unit} must be >= 0")
+    if lo > hi:
+        raise ParameterError(f"{section}.{key}: lower {lo:g} > upper {hi:g}")
+    return (lo, hi)
+
+
+def _whole(section, key, value, minimum):
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ParameterError(f"{section}.{key} = {value!r} must be a whole number >= {minimum}")
+    return value
+
+
+@dataclass(frozen=True)
+class OptimizeSettings:
+    """The ``[optimize]`` section. Every key is optional; ``false`` switches a limit off.
+
+    Parameters
+    ----------
+    objective : {"peak", "comfort", "max-speed-limit"}
+        ``peak`` (default): minimise the peak ``|a|`` [m/s^2] at ``objective_seat`` over all
+        scenarios. ``comfort``: minimise the comfort metric (``[comfort]``) at the worst comfort
+        seat. ``max-speed-limit``: maximise the recommended speed limit [m/s] on the worst road,
+        the criterion, speed range and tolerance being those of ``busopt speed-limit``.
+    objective_seat : float or None
+        Seat of the ``peak`` objective [m behind the front axle]; default the rear-most listed seat
+        (the config's ``[seats]``, else 0, 4.5 and 9 m as ``simulate``).
+    comfort_constraint : bool
+        Impose the config's comfort criterion (``[comfort]`` metric and limit, default peak
+        ``|a| <= 0.5 m/s^2``) at every comfort seat in every scenario (default false). Off by
+        default because the ``peak`` objective already is the comfort measure, and with the paper's
+        bus on its road at 4-10 m/s no realistic design gets below the 1.7 m/s^2 the road imposes:
+        the 0.5 m/s^2 threshold is infeasible there and fails loudly, while the default run answers
+        the paper's question (which ratio is most comfortable) with realistic sag and travel.
+    comfort_seats : tuple of float or None
+        Seats the comfort criterion applies to; default every listed seat. A rigid body's
+        ``|a|`` is linear in the seat position, so only the front-most and rear-most of them can
+        be binding: the NLP imposes those two (exact, not an approximation).
+    speeds : tuple of float or None
+        Scenario speeds [m/s]; default the config's ``run.speeds``.
+    load_cases : tuple of LoadCase
+        Extra loadings; default only the config's bus. TOML: ``[[optimize.load_cases]]`` tables
+        with ``name`` and bus mass fields.
+    include_config_load : bool
+        Keep the config's bus as a load case besides ``load_cases`` (default true).
+    k_front_bounds, k_rear_bounds : (float, float)
+        Stiffness bounds [N/m] (default 50 000 to 2 000 000 for either axle).
+    free_damping : bool
+        Optimise ``c_front`` and ``c_rear`` too (default false: the bus's damping is kept).
+    c_front_bounds, c_rear_bounds : (float, float)
+        Damping bounds [N s/m] (default 0 to 100 000).
+    sag_bounds : (float, float) or None
+        Static deflection ``m_axle g / k`` [m] per axle and load case (default 0.05 to 0.25 m,
+        i.e. axle frequencies ``sqrt(g/sag)/(2 pi)`` of 2.2 down to 1.0 Hz: 1.0-1.5 Hz is the
+        range of bus air suspension, 1.5-2.2 Hz of steel springs; for air springs the sag is the
+        equivalent static deflection of the spring rate, not a stroke). The paper's bus at 150 kN/m
+        sags 0.26 m at the front and 0.52 m at the rear (0.97 and 0.69 Hz): softer than any bus;
+        the city-bus preset sags 0.21 / 0.17 m.
+    travel_max : float or None
+        Largest suspension deflection ``|z - y|`` [m] at either axle (default 0.08 m, the bump
+        travel of bus air suspension, 70-90 mm).
+    frequency_bounds : (float, float) or None
+        Both undamped body natural frequencies [Hz] (lower mode "bounce", upper "pitch"; the
+        ``paper`` model has one); default none.
+    scan_points : int
+        Grid points per stiffness in the batch scan (default 13; the scan runs at reltol 1e-6).
+    scan_points_damping : int
+        Grid points per damping coefficient in the scan when damping is free (default 3).
+    starts : int
+        IPOPT starts from the best local minima of the scan (default 5). On the paper's bus at
+        6 m/s the global optimum came from the 3rd or 4th best grid minimum (the landscape is
+        rough: local minima 0.625, 0.630, 0.634 m/s^2 in different corners of the plane).
+    start_from_bus : bool
+        Also start IPOPT from the config's bus, clipped into the scan box (the bounds and what the
+        sag limits allow) (default false: the scan covers the box; the paper's bus clipped lands
+        in the softest corner, where IPOPT needed 100+ iterations to end in a worse local minimum).
+        The starting design is reported among the comparisons either way.
+    speed_points : int
+        ``max-speed-limit``: speeds of the seeding scan over ``[v_min, v_max]`` (default 12).
+    tol : float
+        IPOPT's ``tol`` (default 1e-6).
+    max_iter : int
+        IPOPT iterations per start at most, over all exchange rounds (default 100).
+    constraint_tolerance : float
+        Relative excess of a refined (between-sample) value over its bound still accepted
+        (default 1e-3; the NLP imposes bounds at the samples).
+    nlpsol_options : dict
+        Raw ``casadi.nlpsol`` options (``{"ipopt.print_level": 5}``), merged last.
+    speed_limit : SpeedLimitSettings
+        The criterion and speed range of ``max-speed-limit`` (the ``[speed_limit]`` section).
+    """
+
+    objective: str = "peak"
+    objective_seat: float | None = None
+    comfort_constraint: bool = False
+    comfort_seats: tuple | None = None
+    speeds: tuple | None = None
+    load_cases: tuple = ()
+    include_config_load: bool = True
+    k_front_bounds: tuple = (50_000.0, 2_000_000.0)
+    k_rear_bounds: tuple = (50_000.0, 2_000_000.0)
+    free_damping: bool = False
+    c_front_bounds: tuple = (0.0, 100_000.0)
+    c_rear_bounds: tuple = (0.0, 100_000.0)
+    sag_bounds: tuple | None = (0.05, 0.25)
+    travel_max: float | None = 0.08
+    frequency_bounds: tuple | None = None
+    scan_points: int = 13
+    scan_points_damping: int = 3
+    starts: int = 5
+    start_from_bus: bool = False
+    speed_points: int = 12
+    tol: float = 1e-6
+    max_iter: int = 100
+    constraint_tolerance: float = 1e-3
+    nlpsol_options: dict = field(default_factory=dict)
+    speed_limit: SpeedLimitSettings = SpeedLimitSettings()
+
+    def __post_init__(self):
+        s = "optimize"
+        if self.objective not in OBJECTIVES:
+            raise ParameterError(f"optimize.objective = {self.objective!r}; allowed values are {', '.join(OBJECTIVES)}")
+        if self.objective_seat is not None:
+            _number(s, "objective_seat", self.objective_seat, "m")
+        if self.comfort_seats is not None:
+            object.__setattr__(self, "comfort_seats", _seats(s, self.comfort_seats))
+        if self.speeds is not None:
+            if not isinstance(self.speeds, (list, tuple)) or not self.speeds:
+                raise ParameterError(f"optimize.speeds must be a non-empty list of speeds in m/s, got {self.speeds!r}")
+            object.__setattr__(self, "speeds", tuple(_number(s, "speeds", v, "m/s", positive=True) for v in self.speeds))
+        object.__setattr__(self, "k_front_bounds", _pair(s, "k_front_bounds", self.k_front_bounds, "N/m", positive=True))
+        object.__setattr__(self, "k_rear_bounds", _pair(s, "k_rear_bounds", self.k_rear_bounds, "N/m", positive=True))
+        object.__setattr__(self, "c_front_bounds", _pair(s, "c_front_bounds", self.c_front_bounds, "N s/m", nonnegative=True))
+        object.__setattr__(self, "c_rear_bounds", _pair(s, "c_rear_bounds", self.c_rear_bounds, "N s/m", nonnegative=True))
+        if self.sag_bounds is not None:
+            object.__setattr__(self, "sag_bounds", _pair(s, "sag_bounds", self.sag_bounds, "m", positive=True))
+        if self.travel_max is not None:
+            _number(s, "travel_max", self.travel_max, "m", positive=True)
+        if self.frequency_bounds is not None:
+            object.__setattr__(self, "frequency_bounds", _pair(s, "frequency_bounds", self.frequency_bounds, "Hz", positive=True))
+        for key in ("free_damping", "start_from_bus", "include_config_load", "comfort_constraint"):
+            if not isinstance(getattr(self, key), bool):
+                raise ParameterError(f"optimize.{key} = {getattr(self, key)!r} must be true or false")
+        _whole(s, "scan_points", self.scan_points, 2)
+        _whole(s, "scan_points_damping", self.scan_points_damping, 1)
+        _whole(s, "starts", self.starts, 0)
+        _whole(s, "speed_points", self.speed_points, 2)
+        _whole(s, "max_iter", self.max_iter, 1)
+        if self.starts == 0 and not self.start_from_bus:
+            raise ParameterError("optimize.starts = 0 with start_from_bus = false leaves IPOPT no start")
+        _number(s, "tol", self.tol, "", positive=True)
+        _number(s, "constraint_tolerance", self.constraint_tolerance, "", nonnegative=True)
+        if not isinstance(self.nlpsol_options, dict):
+            raise ParameterError(f"optimize.nlpsol_options must be a table of casadi options, got {self.nlpsol_options!r}")
+        loads = []
+        for case in self.load_cases:
+            if not isinstance(case, LoadCase):
+                raise ParameterError(f"optimize.load_cases entries must be LoadCase, got {case!r}")
+            loads.append(case)
+        if not loads and not self.include_config_load:
+            raise ParameterError("optimize.include_config_load = false needs at least one optimize.load_cases entry")
+        object.__setattr__(self, "load_cases", tuple(loads))
+
+    @classmethod
+    def from_table(cls, table: dict | None, speed_limit: SpeedLimitSettings | None = None) -> "OptimizeSettings":
+        """Parse an ``[optimize]`` TOML table; unknown keys are an error.
+
+        ``speed_limit`` (parsed from ``[speed_limit]``) supplies the speed range and tolerance of
+        ``max-speed-limit``. A value ``false`` switches ``sag_bounds``, ``travel_max`` and
+        ``frequency_bounds`` off.
+        """
+        table = dict(table or {})
+        names = {f.name for f in dataclasses.fields(cls)} - {"speed_limit"}
+        _check_keys("optimize", table, names)
+        for key in ("sag_bounds", "travel_max", "frequency_bounds", "objective_seat"):
+            if table.get(key, None) is False:
+                table[key] = None
+        for key in ("speeds", "comfort_seats", "k_front_bounds", "k_rear_bounds", "c_front_bounds",
+                    "c_rear_bounds", "sag_bounds", "frequency_bounds"):
+            if isinstance(table.get(key), list):
+                table[key] = tuple(table[key])
+        cases = table.get("load_cases", [])
+        if not isinstance(cases, list):
+            raise ParameterError("optimize.load_cases must be an array of tables ([[optimize.load_cases]])")
+        parsed = []
+        for i, case in enumerate(cases, start=1):
+            where = f"optimize.load_cases[{i}]"
+            if not isinstance(case, dict):
+                raise ParameterError(f"{where} must be a table with name and bus mass fields")
+            _check_keys(where, case, {"name", *_LOAD_FIELDS})
+            name = case.get("name", f"load {i}")
+            changes = tuple((k, _number(where, k, v, "SI units", positive=True)) for k, v in case.items() if k != "name")
+            parsed.append(LoadCase(str(name), changes))
+        table["load_cases"] = tuple(parsed)
+        return cls(**table, speed_limit=speed_limit or SpeedLimitSettings())
+
