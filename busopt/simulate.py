@@ -31,6 +31,7 @@ peak (``benchmarks/bench_comfort.py``).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
@@ -126,6 +127,11 @@ class SolverOptions:
             raise ParameterError(f"run.min_samples = {self.min_samples!r} must be a whole number >= 3")
         if self.method not in ("adams", "bdf"):
             raise ParameterError(f"run.method = {self.method!r}; allowed values are adams, bdf")
+
+    def loosened(self, reltol: float) -> "SolverOptions":
+        """These options with ``reltol`` and ``abstol = reltol / 100`` at least as loose as given
+        (a run whose own tolerances are looser keeps them); the output grid is unchanged."""
+        return dataclasses.replace(self, reltol=max(self.reltol, reltol), abstol=max(self.abstol, reltol * 1e-2))
 
     @property
     def integrator_key(self) -> tuple:

@@ -66,6 +66,8 @@ THREADS = max(1, min(os.cpu_count() or 1, 8))
 #: Largest number of crossings evaluated in one mapped call (bounds the memory of a batch).
 CHUNK = 128
 METRICS = ("peak", "weighted_rms", "vdv")
+#: reltol of the batch scans (abstol 1e-2 of it), which only tell designs or speeds apart.
+SCAN_RELTOL = 1e-6
 
 
 def thread_order(n: int) -> np.ndarray:
@@ -78,6 +80,13 @@ def thread_order(n: int) -> np.ndarray:
     """
     threads = min(THREADS, max(n, 1))
     return np.concatenate([np.arange(t, n, threads) for t in range(threads)])
+
+
+def _chunk_size(n: int) -> int:
+    """Columns per mapped call for a batch of ``n``: at most ``CHUNK``, in equal calls, so that the
+    padding of the last call wastes at most one crossing per call (169 designs: 2 x 85, not 2 x 128)."""
+    calls = max(1, math.ceil(n / CHUNK))
+    return math.ceil(n / calls)
 
 
 def _check_keys(section: str, table: dict, allowed) -> None:
@@ -288,7 +297,7 @@ class Crossing:
             buses = np.repeat(buses[:, None], n, axis=1)
         index = tuple(sorted(OUTPUT_ROW[r] for r in rows)) if rows is not None else tuple(range(len(OUTPUT_ROW)))
         out = np.full((len(OUTPUT_ROW), n, self.n_samples), np.nan)
-        chunk = min(n, CHUNK)
+        chunk = _chunk_size(n)
         batch = _batch(self.function, index, chunk)
         for i in range(0, n, chunk):
             j = min(i + chunk, n)
@@ -308,8 +317,7 @@ class Crossing:
     def scan_version(self) -> "Crossing":
         """The same road at scan tolerances (reltol 1e-6, abstol 1e-8, or the run's if looser)."""
         if self._scan is None:
-            options = dataclasses.replace(self.options, reltol=max(self.options.reltol, 1e-6),
-                                          abstol=max(self.options.abstol, 1e-8))
+            options = self.options.loosened(SCAN_RELTOL)
             self._scan = self if options == self.options else Crossing(
                 self.route, self.wheelbase, self.tail, self.model, options, self.name)
         return self._scan
@@ -323,7 +331,7 @@ class Crossing:
         if buses.ndim == 1:
             buses = np.repeat(buses[:, None], n, axis=1)
         out = np.empty((len(seats), n))
-        chunk = min(n, CHUNK)
+        chunk = _chunk_size(n)
         fn = _comfort_batch(self.model, self.structure, self.options.weighted_integrator_key, tuple(seats), chunk)
         index = {"weighted_rms": 0, "vdv": 1}[metric]
         for i in range(0, n, chunk):

@@ -47,7 +47,13 @@ def _fresh_peak(bus, design, speeds, seat):
 
 
 def _jacobian_errors(settings, cfg, design=None, v_lim=None):
-    """Largest relative error of every NLP constraint Jacobian column against central differences."""
+    """Largest relative error of every NLP constraint Jacobian column against central differences.
+
+    The NLP's crossings run at the config's tolerances here (``nlp_reltol`` 1e-10): the derivative
+    code is the same at any tolerance, and central differences of a crossing at the default 1e-8
+    are too noisy to check it to 1e-5.
+    """
+    settings = dataclasses.replace(settings, nlp_reltol=1e-10)
     run = Run(cfg, settings, lambda m: None)
     p, solver = run.p, run.solver
     design = p.full_design([np.mean(p.box[n]) for n in p.design_names]) if design is None else design
@@ -58,15 +64,24 @@ def _jacobian_errors(settings, cfg, design=None, v_lim=None):
     else:
         sims = p.simulate_designs(design[None, :])
         top = run.objective_top(sims)
-    selection, _ = run.select(sims, top, None)
-    nlp, _, _, rows = solver.build({k: v for k, v in selection.items() if v})
+    # The samples of every series within half of its own peak (the exchange would take fewer), so
+    # that every kind of row is differentiated; rows far below their peak are left out because
+    # central differences of them are dominated by the integrator's error.
+    selection = {}
+    for k in range(len(p.series)):
+        f = np.abs(p.series_values(sims, k, False)[0][0])
+        selection[k] = set(np.flatnonzero(f >= 0.5 * f.max()).tolist())
+    nlp, _, _, rows, _ = solver.build(selection)
     x = np.r_[[design[["k_front", "k_rear", "c_front", "c_rear"].index(n)] for n in p.design_names], top] / solver.scales
     jac = np.asarray(nlp.get_function("nlp_jac_g")(x, [])[1])
     g = nlp.get_function("nlp_g")
     kinds = {kind for kind, *_ in rows}
     errors = []
     for i in range(x.size):
-        h = 1e-4 * max(1.0, abs(x[i]))
+        # Steps (scaled variables) where truncation ~h^2 and integrator noise ~1/h balance, measured
+        # at reltol 1e-10: 1e-3 for the design (errors 5e-7..8e-6; 5e-5..5e-4 at 1e-2, up to 6e-4
+        # at 1e-5), 1e-4 for the speed, which also stretches the phases (1.4e-7; 1.4e-5 at 1e-3).
+        h = (1e-4 if solver.names[i] == "speed_limit" else 1e-3) * max(1.0, abs(x[i]))
         e = np.zeros_like(x)
         e[i] = h
         fd = (np.asarray(g(x + e, [])).ravel() - np.asarray(g(x - e, [])).ravel()) / (2 * h)

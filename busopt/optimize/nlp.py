@@ -13,8 +13,12 @@ from .problem import DESIGN, Problem, frequencies, sags
 SCALE = {"k_front": 1e5, "k_rear": 1e5, "c_front": 1e4, "c_rear": 1e4, "speed_limit": 1.0, "gamma": 1.0}
 IPOPT_OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: Samples join the NLP where |value| reaches this fraction of the current peak or bound (and
-#: their neighbours): a peak that drifts along the samples as the design changes stays inside.
-CANDIDATE_FRACTION = 0.6
+#: their neighbours), so that a peak drifting along the samples as the design changes stays inside.
+#: At fixed speeds 0.9: on the paper's bus at 6 m/s the starts needed 58-80 sample rows instead of
+#: 200-235 at 0.6, IPOPT 25 % fewer iterations and a third of its own time per iteration, still in
+#: one round and to the same optima. With the speed a variable (max-speed-limit) the peaks move
+#: along the samples as the speed changes, and 0.9 left a start unconverged: 0.6 there.
+CANDIDATE_FRACTION = {"fixed speeds": 0.9, "speed variable": 0.6}
 NEIGHBOURS = 2
 
 
@@ -24,6 +28,46 @@ def widen(idx: np.ndarray, n: int) -> set:
     for i in idx:
         out.update(range(max(0, i - NEIGHBOURS), min(n, i + NEIGHBOURS + 1)))
     return out
+
+
+class IterationWatch(ca.Callback):
+    """IPOPT's iteration callback: asks ``judge(iteration, f, g)`` whether to stop the solve.
+
+    ``iteration`` counts from 1 (IPOPT's iteration 0 is the start). A true answer ends the solve
+    with IPOPT status ``User_Requested_Stop``.
+    """
+
+    def __init__(self, nx: int, ng: int, judge):
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.judge, self.iteration = nx, ng, judge, 0
+        self.construct("busopt_watch", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "stop"
+
+    def get_sparsity_in(self, i):
+        name = ca.nlpsol_out(i)
+        if name == "f":
+            return ca.Sparsity.scalar()
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nx)
+        if name in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        self.iteration += 1
+        stop = self.judge(self.iteration, float(arg[1]), np.asarray(arg[2]).ravel())
+        return [1.0 if stop else 0.0]
 
 
 class Solver:
@@ -59,8 +103,13 @@ class Solver:
             hi.append(np.inf)
         return np.array(lo) / self.scales, np.array(hi) / self.scales
 
-    def build(self, selection: dict, max_iter: int | None = None):
-        """An nlpsol over ``selection`` {series index: sample indices}; returns solver and row map."""
+    def build(self, selection: dict, max_iter: int | None = None, judge=None):
+        """An nlpsol over ``selection`` {series index: sample indices}.
+
+        ``judge(iteration, f, g, lbg, ubg) -> bool``, if given, is asked after every IPOPT iteration
+        whether to stop (:class:`IterationWatch`). Returns the solver, ``lbg``, ``ubg``, the row map
+        and the watch (keep it referenced while the solver runs).
+        """
         p = self.p
         x = ca.MX.sym("x", len(self.names))
         phys = [x[i] * self.scales[i] for i in range(len(self.names))]
@@ -71,7 +120,7 @@ class Solver:
         g, lbg, ubg, rows = [], [], [], []  # rows: (kind, key, scale) per block
         # Simulations: per route, only scenarios with selected samples.
         Ys = {}
-        for r, crossing in enumerate(p.crossings):
+        for r, crossing in enumerate(p.crossings_at["nlp"]):
             active = sorted({p.series[k].scenario for k in selection if p.series[k].route == r and len(selection[k])})
             if not active:
                 continue
@@ -166,8 +215,13 @@ class Solver:
         if max_iter is not None:
             options["ipopt.max_iter"] = int(max_iter)
         options.update(p.settings.nlpsol_options)
+        lbg, ubg = np.array(lbg), np.array(ubg)
+        watch = None
+        if judge is not None:
+            watch = IterationWatch(x.shape[0], lbg.size, lambda it, f, gv: judge(it, f, gv, lbg, ubg))
+            options["iteration_callback"] = watch
         solver = ca.nlpsol("busopt_design", "ipopt", nlp, options)
-        return solver, np.array(lbg), np.array(ubg), rows
+        return solver, lbg, ubg, rows, watch
 
     def trust_region(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Physical bounds of one exchange round around ``x`` (max-speed-limit): stiffness within a
@@ -201,6 +255,7 @@ class Solver:
             "lam_g": np.asarray(result["lam_g"]).ravel(),
             "lam_x": np.asarray(result["lam_x"]).ravel(),
             "status": stats["return_status"],
+            "f": float(result["f"]),
             "iterations": int(stats.get("iter_count", 0)),
         }
 

@@ -3,7 +3,6 @@ numeric evaluation for batches of designs (no NLP here)."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -14,22 +13,13 @@ from ..bus import ParameterError
 from ..config import DEFAULT_SEATS
 from ..loads import GRAVITY
 from ..models.common import parameter_vector
-from ..simulate import SolverOptions, hermite_peak, seat_name
-from ..speed_limit import Crossing, road_names
+from ..simulate import hermite_peak, seat_name
+from ..speed_limit import SCAN_RELTOL, Crossing, road_names
 from .settings import OptimizeSettings
 
 #: The design variables a run may free, in the order of a design 4-vector.
 DESIGN = ("k_front", "k_rear", "c_front", "c_rear")
 UNIT = {"k_front": "N/m", "k_rear": "N/m", "c_front": "N s/m", "c_rear": "N s/m", "speed_limit": "m/s"}
-
-
-def scan_tolerances(options: SolverOptions) -> SolverOptions:
-    """The options of the seeding scans: reltol 1e-6 and abstol 1e-8 (or the run's, if looser).
-
-    A scan only ranks designs; on the paper's bus it ranked the same local minima in the same order
-    as at 1e-10 with values within 1e-4, in 0.57 of the time (measured on a 17 x 17 grid).
-    """
-    return dataclasses.replace(options, reltol=max(options.reltol, 1e-6), abstol=max(options.abstol, 1e-8))
 
 
 def frequencies(model: str, bus_vector) -> list:
@@ -168,16 +158,18 @@ class Problem:
 
         # Crossings (one per road) and scenarios per road: (speed or fraction, load index).
         self.road_names = road_names(cfg.routes)
-        self.crossings = [
-            Crossing(route, self.L, cfg.tail, self.model, cfg.options, name)
-            for name, route in zip(self.road_names, cfg.routes)
-        ]
-        # The seeding scans only rank designs: they run at looser tolerances (same sample grid).
-        scan_options = scan_tolerances(cfg.options)
-        self.scan_crossings = [
-            Crossing(route, self.L, cfg.tail, self.model, scan_options, name)
-            for name, route in zip(self.road_names, cfg.routes)
-        ]
+        # The same roads at each accuracy (same sample grid): the seeding scans only rank designs
+        # and the NLP only has to find the optimum; what is reported is simulated at the run's own.
+        self.crossings_at = {}
+        accuracies = {"run": cfg.options, "nlp": cfg.options.loosened(settings.nlp_reltol),
+                      "scan": cfg.options.loosened(SCAN_RELTOL)}
+        for accuracy, options in accuracies.items():
+            same = next((c for c in self.crossings_at.values() if c[0].options == options), None)
+            self.crossings_at[accuracy] = same or [
+                Crossing(route, self.L, cfg.tail, self.model, options, name)
+                for name, route in zip(self.road_names, cfg.routes)
+            ]
+        self.crossings = self.crossings_at["run"]
         if self.max_speed:
             self.humps = []  # fixed speeds below the limit where comfort is imposed too
             self.speeds = None
@@ -299,15 +291,16 @@ class Problem:
         return v_lim if value is None else value
 
     # -- numeric evaluation ----------------------------------------------------------------------
-    def simulate_designs(self, designs, v_lims=None, scan: bool = False) -> list:
+    def simulate_designs(self, designs, v_lims=None, accuracy: str = "run") -> list:
         """Every scenario of every route for a batch of designs: per route ``Y[row, design, scenario, sample]``.
 
-        ``scan``: at the scan's looser tolerances (:func:`scan_tolerances`).
+        ``accuracy``: ``run`` (the config's tolerances), ``nlp`` (``settings.nlp_reltol``) or ``scan``
+        (:data:`busopt.speed_limit.SCAN_RELTOL`).
         """
         designs = np.atleast_2d(np.asarray(designs, float))
         n = designs.shape[0]
         out = []
-        for r, crossing in enumerate(self.scan_crossings if scan else self.crossings):
+        for r, crossing in enumerate(self.crossings_at[accuracy]):
             scen = self.scenarios(r)
             B = np.stack([self.bus_vector(d, load) for d in designs for (_, load) in scen], axis=1)
             V = np.array([
@@ -352,10 +345,10 @@ class Problem:
                          for d in designs])
         return {"sag": sag, "frequency": freq}
 
-    def assess(self, designs, v_lims=None, sims=None, scan: bool = False) -> dict:
+    def assess(self, designs, v_lims=None, sims=None, accuracy: str = "run") -> dict:
         """Refined objective and every constraint's value for a batch of designs (no NLP)."""
         designs = np.atleast_2d(np.asarray(designs, float))
-        sims = sims if sims is not None else self.simulate_designs(designs, v_lims, scan)
+        sims = sims if sims is not None else self.simulate_designs(designs, v_lims, accuracy)
         peaks = np.stack([self.series_values(sims, k, refined=True)[1] for k in range(len(self.series))], axis=1) \
             if self.series else np.zeros((designs.shape[0], 0))
         static = self.static_values(designs)

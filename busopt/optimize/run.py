@@ -4,13 +4,16 @@ result (``result.json``)."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
-from ..speed_limit import KMH, comfort_bands
+from ..speed_limit import KMH, THREADS, comfort_bands
 from ..simulate import hermite_peak, seat_name
 from .nlp import CANDIDATE_FRACTION, IPOPT_OK, Solver, widen
 from .problem import DESIGN, Problem
@@ -23,6 +26,10 @@ TABLE6_PAIRS = (
     ("paper high ratio 100/150 kN/m", 100_000.0, 150_000.0),
 )
 _MAX_ROUNDS = 12
+#: A start is abandoned when, from IPOPT iteration ABANDON_AFTER on, its feasible iterate is still
+#: more than ABANDON_MARGIN above a converged start's objective (:meth:`Run.losing`).
+ABANDON_AFTER = 6
+ABANDON_MARGIN = 0.05
 
 
 def _grid(problem: Problem) -> tuple[np.ndarray, list]:
@@ -75,6 +82,8 @@ class Run:
         self.progress = progress
         self.solver = Solver(self.p)
         self.started = time.perf_counter()
+        self.build_lock, self.best_lock = threading.Lock(), threading.Lock()
+        self.best_finished = math.inf  # the best final objective of a converged start so far
 
     # -- max-speed-limit helpers -------------------------------------------------------------------
     def speed_curves(self, designs) -> tuple[np.ndarray, np.ndarray]:
@@ -87,7 +96,7 @@ class Run:
         checks = [("seat" if p.metric == "peak" else "metric", x, p.comfort_limit) for x in p.binding_seats]
         if self.s.travel_max is not None:
             checks += [("deflection", axle, self.s.travel_max) for axle in ("front", "rear")]
-        for crossing in p.scan_crossings:
+        for crossing in p.crossings_at["scan"]:
             for load in range(len(p.load_vectors)):
                 B = np.stack([p.bus_vector(d, load) for d in designs for _ in speeds], axis=1)
                 V = np.tile(speeds, n)
@@ -153,7 +162,7 @@ class Run:
             viol = np.concatenate([p.static_violation(designs), np.maximum(v0_violation, 0)[:, None]], axis=1)
             objective = limits
         else:
-            assessed = p.assess(designs, scan=True)
+            assessed = p.assess(designs, accuracy="scan")
             viol, objective = assessed["violation"], assessed["objective"]
         merit = _merit(viol, objective, self.s.constraint_tolerance, p.max_speed)
         shape = tuple(a.size for a in axes)
@@ -174,6 +183,7 @@ class Run:
         sample beyond the current bounds was outside the selection (the exchange is not done)."""
         p = self.p
         selection = {k: set(v) for k, v in (selection or {}).items()}
+        fraction = CANDIDATE_FRACTION["speed variable" if p.max_speed else "fixed speeds"]
         violated = False
         for k, ser in enumerate(p.series):
             f, _ = p.series_values(sims, k, refined=False)
@@ -186,7 +196,7 @@ class Run:
             over = np.flatnonzero(v > bound * (1 + 1e-7) + 1e-12)
             if over.size and not set(over.tolist()) <= chosen:
                 violated = True
-            cand = np.flatnonzero(v >= CANDIDATE_FRACTION * bound)
+            cand = np.flatnonzero(v >= fraction * bound)
             chosen |= widen(cand, v.size)
             chosen |= widen(over, v.size) if over.size else set()
         return selection, violated
@@ -201,35 +211,41 @@ class Run:
         if p.max_speed:
             p.set_humps(humps)
             top = float(np.clip(v_lim if v_lim is not None else p.v_range[0], *p.v_range))
-            sims = p.simulate_designs(design[None, :], np.array([top]))
+            sims = p.simulate_designs(design[None, :], np.array([top]), accuracy="nlp")
         else:
-            sims = p.simulate_designs(design[None, :])
+            sims = p.simulate_designs(design[None, :], accuracy="nlp")
             top = self.objective_top(sims)
         selection, _ = self.select(sims, top, None)
         iterations, rounds, status = 0, 0, "not started"
         x = np.r_[free, top]
-        res, violated = None, True
+        res, violated, abandoned = None, True, None
         while rounds < _MAX_ROUNDS:
             rounds += 1
             budget = self.s.max_iter - iterations
             if budget <= 0:
                 status = "Maximum_Iterations_Exceeded"
                 break
-            nlp, lbg, ubg, rows = solver.build({k: v for k, v in selection.items() if v}, budget)
+            judge = None if p.max_speed else functools.partial(self.losing, done=iterations)
+            with self.build_lock:  # CasADi objects are built one at a time; they run in parallel
+                nlp, lbg, ubg, rows, _watch = solver.build({k: v for k, v in selection.items() if v}, budget, judge)
             box = solver.trust_region(x) if p.max_speed else None
             res = solver.solve(nlp, lbg, ubg, x, box)
             iterations += res["iterations"]
             status = res["status"]
             x = res["x"]
             design = p.full_design(x[:-1])
+            if status == "User_Requested_Stop":  # abandoned by :meth:`losing`
+                abandoned = (f"abandoned after {iterations} iterations at objective {res['f']:.4g}, more than "
+                             f"{ABANDON_MARGIN:.0%} above a finished start's {self.best_finished:.4g}")
+                break
             if not p.max_speed:
-                sims = p.simulate_designs(design[None, :])
+                sims = p.simulate_designs(design[None, :], accuracy="nlp")
                 selection, violated = self.select(sims, x[-1], selection)
                 x = np.r_[x[:-1], max(x[-1], self.objective_top(sims))]
                 if not violated:
                     break
                 continue
-            sims = p.simulate_designs(design[None, :], np.array([x[-1]]))
+            sims = p.simulate_designs(design[None, :], np.array([x[-1]]), accuracy="nlp")
             selection, violated = self.select(sims, x[-1], selection)
             if status not in IPOPT_OK:
                 break
@@ -242,7 +258,7 @@ class Run:
                 # Verified; humps above the limit no longer constrain anything.
                 if any(u > x[-1] for u in p.humps):
                     p.set_humps([u for u in p.humps if u <= x[-1]])
-                    sims = p.simulate_designs(design[None, :], np.array([x[-1]]))
+                    sims = p.simulate_designs(design[None, :], np.array([x[-1]]), accuracy="nlp")
                     selection, _ = self.select(sims, x[-1], None)
                     violated = True
                     continue
@@ -259,20 +275,51 @@ class Run:
                 violated = True
                 break
             p.set_humps(list(p.humps) + new)
-            sims = p.simulate_designs(design[None, :], np.array([x[-1]]))
+            sims = p.simulate_designs(design[None, :], np.array([x[-1]]), accuracy="nlp")
             selection, _ = self.select(sims, x[-1], None)
             violated = True
         n_rows = sum(len(v) for v in selection.values())
         seconds = time.perf_counter() - t0
-        self.progress(f"optimize: start {label}: IPOPT {status} after {iterations} iterations "
-                      f"({rounds} round(s), {n_rows} sample rows) in {seconds:.2f} s")
+        converged = status in IPOPT_OK and not violated
+        if converged and not p.max_speed:
+            with self.best_lock:
+                self.best_finished = min(self.best_finished, float(x[-1]))
+        outcome = abandoned or f"IPOPT {status} after {iterations} iterations"
+        self.progress(f"optimize: start {label}: {outcome} ({rounds} round(s), {n_rows} sample rows) in {seconds:.2f} s")
         return {
             "label": label, "design": design, "v_lim": float(x[-1]) if p.max_speed else None,
             "status": status, "iterations": iterations, "rounds": rounds, "seconds": seconds,
-            "converged": status in IPOPT_OK and not violated, "lam_g": res["lam_g"], "lam_x": res["lam_x"],
+            "converged": converged, "abandoned": abandoned, "lam_g": res["lam_g"], "lam_x": res["lam_x"],
             "rows": rows, "x_scaled": x / solver.scales, "sample_rows": n_rows,
             "humps": list(p.humps) if p.max_speed else [],
         }
+
+    def losing(self, iteration: int, f: float, g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray, done: int = 0) -> bool:
+        """Whether a start should be abandoned at this IPOPT iteration (``peak`` and ``comfort``).
+
+        From IPOPT iteration ``ABANDON_AFTER`` on (``done`` iterations in earlier rounds;
+        ``iteration`` 1 is IPOPT's iteration 0), a start whose iterate is feasible (every row within
+        1e-6 of its bounds) and whose objective is still more than ``ABANDON_MARGIN`` above the
+        final objective of a start that has already converged is not expected to win. Measured on
+        the paper's bus at 6 m/s (7 starts from the scan minima): from iteration 6 on, every start
+        that converged stayed within 1 % of its final objective (at iteration 5 one was still 5.4 %
+        above it), and the starts that ended worst were 12-24 % above the best at iteration 6.
+        Which starts have finished depends on timing, so a start is abandoned only when it is
+        clearly losing to a finished one: the winner does not depend on it.
+        """
+        if done + iteration - 1 < ABANDON_AFTER or not math.isfinite(self.best_finished):
+            return False
+        if f <= self.best_finished * (1 + ABANDON_MARGIN):
+            return False
+        return bool(np.all(g >= lbg - 1e-6) and np.all(g <= ubg + 1e-6))
+
+    def run_starts(self, starts: list) -> list[dict]:
+        """Every start, ``THREADS`` at a time (CasADi releases the GIL while IPOPT and CVODES run);
+        ``max-speed-limit`` starts one after another (each changes the problem's humps)."""
+        if self.p.max_speed or THREADS == 1 or len(starts) < 2:
+            return [self.run_start(*start) for start in starts]
+        with ThreadPoolExecutor(max_workers=min(THREADS, len(starts))) as pool:
+            return list(pool.map(lambda start: self.run_start(*start), starts))
 
     def objective_top(self, sims) -> float:
         """Largest sampled |value| of the objective series (the epigraph variable's floor)."""
@@ -414,7 +461,7 @@ class Run:
                 objective, v0, _ = self.approximate_limits(designs)
                 worst = np.maximum(v0, 0.0)
             else:
-                assessed = p.assess(designs, scan=True)
+                assessed = p.assess(designs, accuracy="scan")
                 objective = assessed["objective"]
                 worst = np.max(assessed["violation"], axis=1, initial=0.0)
             objective = objective.reshape(kf.size, kr.size)
@@ -491,7 +538,7 @@ def run_optimize(cfg, settings: OptimizeSettings = OptimizeSettings(), progress=
             limits, _, hump_list = run.approximate_limits(start[None, :])
             v0, humps = float(limits[0]), hump_list[0]
         starts.append(("bus", start, v0, humps))
-    results = [run.run_start(label, design, v0, humps) for label, design, v0, humps in starts]
+    results = run.run_starts(starts)
 
     # Judge every start by a fresh simulation with refined peaks (max-speed-limit: with the humps
     # of that start, so that its multipliers map onto its own rows).

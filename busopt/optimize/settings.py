@@ -125,6 +125,13 @@ class OptimizeSettings:
         ``max-speed-limit``: speeds of the seeding scan over ``[v_min, v_max]`` (default 12).
     tol : float
         IPOPT's ``tol`` (default 1e-6).
+    nlp_reltol : float
+        CVODES ``reltol`` of the crossings inside the NLP and its exchange rounds (``abstol`` 1e-2
+        of it; the run's own tolerances if they are looser), default 1e-8. The reported objective
+        and constraints always come from a fresh simulation at the run's tolerances. At 1e-8 the
+        sensitivities are 1.4e-5 (relative) from those at 1e-10 and cost 0.7 of them; on the
+        paper's bus at 6 m/s every start ended at the same design as at 1e-10 (objective equal to
+        6 digits) in 20 % less time.
     max_iter : int
         IPOPT iterations per start at most, over all exchange rounds (default 100).
     constraint_tolerance : float
@@ -157,6 +164,7 @@ class OptimizeSettings:
     start_from_bus: bool = False
     speed_points: int = 12
     tol: float = 1e-6
+    nlp_reltol: float = 1e-8
     max_iter: int = 100
     constraint_tolerance: float = 1e-3
     nlpsol_options: dict = field(default_factory=dict)
@@ -195,6 +203,7 @@ class OptimizeSettings:
         if self.starts == 0 and not self.start_from_bus:
             raise ParameterError("optimize.starts = 0 with start_from_bus = false leaves IPOPT no start")
         _number(s, "tol", self.tol, "", positive=True)
+        _number(s, "nlp_reltol", self.nlp_reltol, "", positive=True)
         _number(s, "constraint_tolerance", self.constraint_tolerance, "", nonnegative=True)
         if not isinstance(self.nlpsol_options, dict):
             raise ParameterError(f"optimize.nlpsol_options must be a table of casadi options, got {self.nlpsol_options!r}")
