@@ -168,6 +168,44 @@ def test_iso_weighted_rms_objective_equals_the_weighted_simulation():
     assert result["objective"] == pytest.approx(max(aw.values()), rel=1e-6)
 
 
+def test_parallel_starts_and_abandoned_starts_leave_the_winner_unchanged(monkeypatch):
+    # The paper's undamped bus has a rough landscape: of 4 starts some are abandoned.
+    import busopt.optimize.run as run_module
+
+    cfg = _cfg(bus=PAPER, seats=(0.0, 4.5, 9.0))
+    settings = OptimizeSettings(scan_points=9, starts=4)
+    fast = run_optimize(cfg, settings)
+    monkeypatch.setattr(run_module, "THREADS", 1)
+    monkeypatch.setattr(run_module, "ABANDON_MARGIN", math.inf)
+    serial = run_optimize(cfg, settings)
+    assert fast["success"] and serial["success"]
+    assert any(s["abandoned"] for s in fast["starts"]) and not any(s["abandoned"] for s in serial["starts"])
+    for start in fast["starts"]:
+        if start["abandoned"]:
+            assert not start["converged"] and "above a finished start's" in start["abandoned"]
+    assert fast["start_won"] == serial["start_won"]
+    for key in ("objective", "k_front", "k_rear"):
+        assert fast[key] == pytest.approx(serial[key], rel=1e-12)
+    assert fast["iterations_all_starts"] < serial["iterations_all_starts"]
+
+
+def test_a_start_is_abandoned_only_when_feasible_and_clearly_behind():
+    from busopt.optimize.run import ABANDON_AFTER, ABANDON_MARGIN
+
+    run = Run(_cfg(), OptimizeSettings(), lambda m: None)
+    lbg, ubg = np.array([-np.inf, 0.0]), np.array([0.0, np.inf])
+    feasible, infeasible = np.array([-0.1, 0.1]), np.array([0.1, 0.1])
+    behind = 1.0 * (1 + ABANDON_MARGIN) * 1.01
+    late = ABANDON_AFTER + 1  # the callback's count starts at IPOPT's iteration 0
+    assert not run.losing(late, behind, feasible, lbg, ubg)  # no start has finished yet
+    run.best_finished = 1.0
+    assert run.losing(late, behind, feasible, lbg, ubg)
+    assert not run.losing(late - 1, behind, feasible, lbg, ubg)  # too early
+    assert run.losing(late - 1, behind, feasible, lbg, ubg, done=1)  # iterations of earlier rounds count
+    assert not run.losing(late, behind, infeasible, lbg, ubg)
+    assert not run.losing(late, 1.0 * (1 + ABANDON_MARGIN) * 0.99, feasible, lbg, ubg)
+
+
 def test_sag_multiplier_is_the_price_of_the_bound():
     # At 3 m/s the softest springs win, so the rear sag limit is active; relaxing it by 0.01 m must
     # change the optimum by about the multiplier times 0.01.

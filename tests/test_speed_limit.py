@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import math
 
 import numpy as np
 import pytest
@@ -13,8 +14,11 @@ from busopt.models.common import parameter_vector
 from busopt.road import CosineSection, Hump, Route
 from busopt.simulate import SolverOptions, hermite_peak, simulate
 from busopt.speed_limit import (
+    CHUNK,
     Crossing,
     SpeedLimitSettings,
+    _chunk_size,
+    _refine_crossings,
     comfort_bands,
     run_speed_limit,
     speed_limit_table,
@@ -59,6 +63,39 @@ def test_batch_crossing_peaks_match_simulation_result_peak(speed):
     defl, rate = crossing.deflection(Y, "rear")
     res = simulate(PAPER, SECTION, speed, seats=SEATS, tail=TAIL, options=OPTIONS)
     assert hermite_peak(t, defl, rate, crossing.runs)[0] == pytest.approx(res.peak("rear_axle", "deflection"), rel=1e-12)
+
+
+def test_batches_dealt_out_to_threads_keep_every_column_in_place():
+    # Seven speeds: the columns go to the threads out of order (0, 2, 4, 6, 1, 3, 5 on two).
+    crossing = Crossing(SECTION, PAPER.wheelbase, TAIL, "halfcar", OPTIONS, "s")
+    speeds = np.array([1.0, 2.5, 4.0, 5.5, 7.0, 8.5, 10.0])
+    bus = np.asarray(parameter_vector(PAPER))
+    Y = crossing.evaluate(bus, speeds)
+    for i, v in enumerate(speeds):
+        np.testing.assert_array_equal(Y[:, i, :], crossing.evaluate(bus, [v])[:, 0, :])
+    metric = crossing.comfort(bus, speeds[:5], (0.0, 9.0), "weighted_rms")
+    for i, v in enumerate(speeds[:5]):
+        np.testing.assert_allclose(metric[:, i], crossing.comfort(bus, [v], (0.0, 9.0), "weighted_rms")[:, 0], rtol=1e-12)
+
+
+@pytest.mark.parametrize("n, size", [(1, 1), (77, 77), (CHUNK, CHUNK), (CHUNK + 1, CHUNK // 2 + 1), (169, 85), (3 * CHUNK, CHUNK)])
+def test_batches_are_split_into_equal_calls(n, size):
+    assert _chunk_size(n) == size
+    assert math.ceil(n / size) * size - n < math.ceil(n / size)  # at most one padded column per call
+
+
+def test_bracket_refinement_closes_each_bracket_to_the_tolerance():
+    # Three crossings of cos(v) = 0.3, brackets in either orientation; count the batched steps.
+    roots = np.arccos(0.3) + np.array([0.0, 2 * np.pi]), 2 * np.pi - np.arccos(0.3)
+    true = np.sort(np.r_[roots[0], roots[1]])
+    fun = lambda v: 0.3 - np.cos(v)  # noqa: E731  (<= 0 where cos(v) >= 0.3: admissible)
+    lo = np.array([1.0, 5.3, 7.0])  # admissible ends
+    hi = np.array([1.5, 4.9, 7.6])  # inadmissible ends
+    edges, outside, steps = _refine_crossings(fun, lo, hi, fun(lo), fun(hi), 1e-3, 60)
+    assert np.all(fun(edges) <= 0) and np.all(fun(outside) > 0)
+    assert np.all(np.abs(outside - edges) <= 1e-3)
+    assert np.all(np.abs(np.sort(edges) - true) <= 1e-3)
+    assert steps <= 4  # the pair straddles the crossing once the secant is within 0.45 tol
 
 
 def test_recommended_limit_against_a_dense_brute_force_scan():

@@ -622,7 +622,8 @@ def run_optimize(cfg, settings: OptimizeSettings = OptimizeSettings(), progress=
         "start_won": best_res["label"],
         "starts": [
             {"label": res["label"], "status": res["status"], "iterations": res["iterations"], "rounds": res["rounds"],
-             "seconds": res["seconds"], "converged": res["converged"], "feasible": rep["feasible"],
+             "seconds": res["seconds"], "converged": res["converged"], "abandoned": res["abandoned"],
+             "feasible": rep["feasible"],
              "objective": rep["objective"], "k_front": rep["k_front"], "k_rear": rep["k_rear"],
              "c_front": rep["c_front"], "c_rear": rep["c_rear"]}
             for res, rep in judged
