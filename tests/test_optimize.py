@@ -193,17 +193,34 @@ def test_a_start_is_abandoned_only_when_feasible_and_clearly_behind():
     from busopt.optimize.run import ABANDON_AFTER, ABANDON_MARGIN
 
     run = Run(_cfg(), OptimizeSettings(), lambda m: None)
-    lbg, ubg = np.array([-np.inf, 0.0]), np.array([0.0, np.inf])
-    feasible, infeasible = np.array([-0.1, 0.1]), np.array([0.1, 0.1])
     behind = 1.0 * (1 + ABANDON_MARGIN) * 1.01
     late = ABANDON_AFTER + 1  # the callback's count starts at IPOPT's iteration 0
-    assert not run.losing(late, behind, feasible, lbg, ubg)  # no start has finished yet
+    assert not run.losing(late, behind, True)  # no start has finished yet
     run.best_finished = 1.0
-    assert run.losing(late, behind, feasible, lbg, ubg)
-    assert not run.losing(late - 1, behind, feasible, lbg, ubg)  # too early
-    assert run.losing(late - 1, behind, feasible, lbg, ubg, done=1)  # iterations of earlier rounds count
-    assert not run.losing(late, behind, infeasible, lbg, ubg)
-    assert not run.losing(late, 1.0 * (1 + ABANDON_MARGIN) * 0.99, feasible, lbg, ubg)
+    assert run.losing(late, behind, True)
+    assert not run.losing(late - 1, behind, True)  # too early
+    assert run.losing(late - 1, behind, True, done=1)  # iterations of earlier rounds count
+    assert not run.losing(late, behind, False)  # an infeasible iterate says nothing
+    assert not run.losing(late, 1.0 * (1 + ABANDON_MARGIN) * 0.99, True)
+
+
+def test_the_watch_judges_the_largest_selected_sample_not_the_epigraph_variable():
+    # The epigraph variable gamma can sit far above the samples it bounds: the judge is given
+    # gamma less the smallest slack, i.e. the largest selected |value| at the iterate.
+    run = Run(_cfg(speeds=(6.0,)), OptimizeSettings(travel_max=None), lambda m: None)  # rows: peaks, sag
+    p, solver = run.p, run.solver
+    design = p.full_design([np.mean(p.box[n]) for n in p.design_names])
+    sims = p.simulate_designs(design[None, :], accuracy="nlp")
+    top = run.objective_top(sims)
+    selection, _ = run.select(sims, top, None)
+    seen = []
+    judge = lambda it, objective, feasible: seen.append((objective, feasible)) or True  # noqa: E731
+    nlp, lbg, ubg, rows, watch = solver.build({k: v for k, v in selection.items() if v}, judge=judge)
+    x0 = np.r_[design[:2], 2.0 * top]  # physical units; gamma twice the sampled peak
+    result = solver.solve(nlp, lbg, ubg, x0)
+    assert result["status"] == "User_Requested_Stop" and len(seen) == 1
+    objective, feasible = seen[0]
+    assert feasible and objective == pytest.approx(top, rel=1e-6)
 
 
 def test_sag_multiplier_is_the_price_of_the_bound():

@@ -13,12 +13,11 @@ from .problem import DESIGN, Problem, frequencies, sags
 SCALE = {"k_front": 1e5, "k_rear": 1e5, "c_front": 1e4, "c_rear": 1e4, "speed_limit": 1.0, "gamma": 1.0}
 IPOPT_OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: Samples join the NLP where |value| reaches this fraction of the current peak or bound (and
-#: their neighbours), so that a peak drifting along the samples as the design changes stays inside.
-#: At fixed speeds 0.9: on the paper's bus at 6 m/s the starts needed 58-80 sample rows instead of
-#: 200-235 at 0.6, IPOPT 25 % fewer iterations and a third of its own time per iteration, still in
-#: one round and to the same optima. With the speed a variable (max-speed-limit) the peaks move
-#: along the samples as the speed changes, and 0.9 left a start unconverged: 0.6 there.
-CANDIDATE_FRACTION = {"fixed speeds": 0.9, "speed variable": 0.6}
+#: their neighbours): a peak that drifts along the samples as the design changes stays inside.
+#: 0.9 took a third of the rows and 25 % fewer iterations on the paper's bus at 6 m/s, but on the
+#: study's 4-speed undamped paper-model problem IPOPT then moved to designs where unselected
+#: samples were 3.5x the selected ones and ran out of iterations: 0.6 it is.
+CANDIDATE_FRACTION = 0.6
 NEIGHBOURS = 2
 
 
@@ -106,9 +105,12 @@ class Solver:
     def build(self, selection: dict, max_iter: int | None = None, judge=None):
         """An nlpsol over ``selection`` {series index: sample indices}.
 
-        ``judge(iteration, f, g, lbg, ubg) -> bool``, if given, is asked after every IPOPT iteration
-        whether to stop (:class:`IterationWatch`). Returns the solver, ``lbg``, ``ubg``, the row map
-        and the watch (keep it referenced while the solver runs).
+        ``judge(iteration, objective, feasible) -> bool``, if given, is asked after every IPOPT
+        iteration whether to stop (:class:`IterationWatch`): ``objective`` is the largest selected
+        objective sample at the iterate (the epigraph variable less the smallest slack of its rows;
+        the variable itself can sit well above it), ``feasible`` whether every row is within 1e-6
+        of its bounds. Returns the solver, ``lbg``, ``ubg``, the row map and the watch (keep it
+        referenced while the solver runs).
         """
         p = self.p
         x = ca.MX.sym("x", len(self.names))
@@ -218,7 +220,22 @@ class Solver:
         lbg, ubg = np.array(lbg), np.array(ubg)
         watch = None
         if judge is not None:
-            watch = IterationWatch(x.shape[0], lbg.size, lambda it, f, gv: judge(it, f, gv, lbg, ubg))
+            # Slack of each objective row: top - value for the "value - top <= 0" half of a block,
+            # value + top for the "value + top >= 0" half.
+            index, sign, pos = [], [], 0
+            for kind, _, _, n in rows:
+                if kind == "objective":
+                    index += range(pos, pos + n)
+                    sign += [-1.0] * (n // 2) + [1.0] * (n // 2)
+                pos += n
+            index, sign = np.array(index, int), np.array(sign)
+
+            def ask(iteration, f, gv):
+                objective = f - float(np.min(sign * gv[index])) if index.size else f
+                feasible = bool(np.all(gv >= lbg - 1e-6) and np.all(gv <= ubg + 1e-6))
+                return judge(iteration, objective, feasible)
+
+            watch = IterationWatch(x.shape[0], lbg.size, ask)
             options["iteration_callback"] = watch
         solver = ca.nlpsol("busopt_design", "ipopt", nlp, options)
         return solver, lbg, ubg, rows, watch
@@ -255,7 +272,6 @@ class Solver:
             "lam_g": np.asarray(result["lam_g"]).ravel(),
             "lam_x": np.asarray(result["lam_x"]).ravel(),
             "status": stats["return_status"],
-            "f": float(result["f"]),
             "iterations": int(stats.get("iter_count", 0)),
         }
 

@@ -183,7 +183,6 @@ class Run:
         sample beyond the current bounds was outside the selection (the exchange is not done)."""
         p = self.p
         selection = {k: set(v) for k, v in (selection or {}).items()}
-        fraction = CANDIDATE_FRACTION["speed variable" if p.max_speed else "fixed speeds"]
         violated = False
         for k, ser in enumerate(p.series):
             f, _ = p.series_values(sims, k, refined=False)
@@ -196,7 +195,7 @@ class Run:
             over = np.flatnonzero(v > bound * (1 + 1e-7) + 1e-12)
             if over.size and not set(over.tolist()) <= chosen:
                 violated = True
-            cand = np.flatnonzero(v >= fraction * bound)
+            cand = np.flatnonzero(v >= CANDIDATE_FRACTION * bound)
             chosen |= widen(cand, v.size)
             chosen |= widen(over, v.size) if over.size else set()
         return selection, violated
@@ -235,8 +234,9 @@ class Run:
             x = res["x"]
             design = p.full_design(x[:-1])
             if status == "User_Requested_Stop":  # abandoned by :meth:`losing`
-                abandoned = (f"abandoned after {iterations} iterations at objective {res['f']:.4g}, more than "
-                             f"{ABANDON_MARGIN:.0%} above a finished start's {self.best_finished:.4g}")
+                sims = p.simulate_designs(design[None, :], accuracy="nlp")
+                abandoned = (f"abandoned after {iterations} iterations at objective {self.objective_top(sims):.4g}, "
+                             f"more than {ABANDON_MARGIN:.0%} above a finished start's {self.best_finished:.4g}")
                 break
             if not p.max_speed:
                 sims = p.simulate_designs(design[None, :], accuracy="nlp")
@@ -294,24 +294,22 @@ class Run:
             "humps": list(p.humps) if p.max_speed else [],
         }
 
-    def losing(self, iteration: int, f: float, g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray, done: int = 0) -> bool:
+    def losing(self, iteration: int, objective: float, feasible: bool, done: int = 0) -> bool:
         """Whether a start should be abandoned at this IPOPT iteration (``peak`` and ``comfort``).
 
         From IPOPT iteration ``ABANDON_AFTER`` on (``done`` iterations in earlier rounds;
-        ``iteration`` 1 is IPOPT's iteration 0), a start whose iterate is feasible (every row within
-        1e-6 of its bounds) and whose objective is still more than ``ABANDON_MARGIN`` above the
-        final objective of a start that has already converged is not expected to win. Measured on
-        the paper's bus at 6 m/s (7 starts from the scan minima): from iteration 6 on, every start
-        that converged stayed within 1 % of its final objective (at iteration 5 one was still 5.4 %
-        above it), and the starts that ended worst were 12-24 % above the best at iteration 6.
-        Which starts have finished depends on timing, so a start is abandoned only when it is
-        clearly losing to a finished one: the winner does not depend on it.
+        ``iteration`` 1 is IPOPT's iteration 0), a start whose iterate is feasible and whose
+        objective (the largest selected sample there) is still more than ``ABANDON_MARGIN`` above
+        the final objective of a start that has already converged is not expected to win. Measured
+        on the paper's bus at 6 m/s (7 starts from the scan minima): from iteration 6 on, every
+        start that converged stayed within 1 % of its final objective (at iteration 5 one was still
+        5.4 % above it), and the starts that ended worst were 12-24 % above the best at iteration
+        6. Which starts have finished depends on timing, so a start is abandoned only when it is
+        clearly losing to a finished one.
         """
         if done + iteration - 1 < ABANDON_AFTER or not math.isfinite(self.best_finished):
             return False
-        if f <= self.best_finished * (1 + ABANDON_MARGIN):
-            return False
-        return bool(np.all(g >= lbg - 1e-6) and np.all(g <= ubg + 1e-6))
+        return feasible and objective > self.best_finished * (1 + ABANDON_MARGIN)
 
     def run_starts(self, starts: list) -> list[dict]:
         """Every start, ``THREADS`` at a time (CasADi releases the GIL while IPOPT and CVODES run);
