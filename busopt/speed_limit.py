@@ -393,9 +393,12 @@ def _criterion(crossing: Crossing, buses: list, seats, speeds, metric: str = "pe
             out = np.maximum(out, np.max(crossing.comfort(bus_vector, speeds, seats, metric), axis=0))
         return out
     t = crossing.times(speeds)
+    # A seat's acceleration, and its Hermite interpolant, are linear in the seat position: |a| is
+    # convex in it, so the largest peak over the seats is at the front-most or the rear-most one.
+    extremes = sorted({min(seats), max(seats)})
     for bus_vector in buses:
         Y = crossing.evaluate(bus_vector, speeds, _ACCELERATION_ROWS)
-        for x_seat in seats:
+        for x_seat in extremes:
             acc, jerk = crossing.seat_motion(Y, x_seat)
             out = np.maximum(out, hermite_peak(t, acc, jerk, crossing.runs))
     return out
