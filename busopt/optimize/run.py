@@ -76,6 +76,15 @@ def _grid_minima(merit: np.ndarray, shape: tuple) -> list[int]:
 
 
 class Run:
+    """One :func:`run_optimize`: the problem, its NLP builder, the scan and the starts.
+
+    Parameters
+    ----------
+    cfg : RunConfig
+    settings : OptimizeSettings
+    progress : callable(str)
+    """
+
     def __init__(self, cfg, settings, progress):
         self.p = Problem(cfg, settings)
         self.s = settings
@@ -316,6 +325,8 @@ class Run:
         ``max-speed-limit`` starts one after another (each changes the problem's humps)."""
         if self.p.max_speed or THREADS == 1 or len(starts) < 2:
             return [self.run_start(*start) for start in starts]
+        # One simulation first builds the single-crossing batches here, not in two threads at once.
+        self.p.simulate_designs(starts[0][1][None, :], accuracy="nlp")
         with ThreadPoolExecutor(max_workers=min(THREADS, len(starts))) as pool:
             return list(pool.map(lambda start: self.run_start(*start), starts))
 
