@@ -64,6 +64,7 @@ from busopt.comfort import _hermite, comfort_metrics  # noqa: E402
 from busopt.road import CosineSection, Route  # noqa: E402
 from busopt.simulate import SolverOptions, simulate  # noqa: E402
 from busopt.weighting import weighting_state_space, weighting_transfer_function  # noqa: E402
+from baseline import time_calls  # noqa: E402
 from exact import exact_halfcar, propagate  # noqa: E402
 
 H, S, PERIODS, TAIL = 0.03, 10.6, 2, 20.0
@@ -160,16 +161,6 @@ def digital_metrics(res, points: dict, refine: int) -> dict:
 
 
 # -- timing ------------------------------------------------------------------------------------------
-
-
-def time_calls(fn, n: int | None, seconds: float) -> list[float]:
-    times = []
-    start = time.perf_counter()
-    while (len(times) < n) if n is not None else (not times or time.perf_counter() - start < seconds):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return times
 
 
 def run_case(name: str, bus: Bus, v: float, repeats, budget: float, blocks: int, n_fine: int) -> dict:

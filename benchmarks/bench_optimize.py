@@ -80,6 +80,7 @@ from busopt.optimize import OptimizeSettings, run_optimize  # noqa: E402
 from busopt.road import CosineSection, Route  # noqa: E402
 from busopt.simulate import SolverOptions  # noqa: E402
 from busopt.speed_limit import SpeedLimitSettings, run_speed_limit  # noqa: E402
+from baseline import hermite_peak  # noqa: E402
 from exact import exact_halfcar, exact_peaks  # noqa: E402
 
 H, S, PERIODS, TAIL = 0.03, 10.6, 2, 20.0
@@ -152,24 +153,8 @@ class ScipyCrossing:
             jB = (dFA + dFB) / m - c * (b * dFA - c * dFB) / I
             for key, (val, der) in {"a_front": (aA, jA), "a_rear": (aB, jB),
                                     "d_front": (zA - yA, vA - dyA), "d_rear": (zB - yB, vB - dyB)}.items():
-                best[key] = max(best[key], _hermite_peak(t, val, der))
+                best[key] = max(best[key], hermite_peak(t, val, der))
         return best
-
-
-def _hermite_peak(t, f, df) -> float:
-    best = float(np.max(np.abs(f)))
-    h = np.diff(t)
-    f0, f1, m0, m1 = f[:-1], f[1:], df[:-1] * h, df[1:] * h
-    a, b, c = 2 * (f0 - f1) + m0 + m1, 3 * (f1 - f0) - 2 * m0 - m1, m0
-    root = np.sqrt(np.maximum(b * b - 3 * a * c, 0.0))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        quad = np.abs(a) > 1e-14 * (np.abs(b) + np.abs(c) + 1e-300)
-        for s in (np.where(quad, (-b + root) / (3 * a), -c / (2 * b)), np.where(quad, (-b - root) / (3 * a), -c / (2 * b))):
-            ok = np.isfinite(s) & (s > 0) & (s < 1)
-            if ok.any():
-                ss = s[ok]
-                best = max(best, float(np.max(np.abs(((a[ok] * ss + b[ok]) * ss + c[ok]) * ss + f0[ok]))))
-    return best
 
 
 # -- the exact oracle -----------------------------------------------------------------------------
