@@ -46,7 +46,7 @@ def _fresh_peak(bus, design, speeds, seat):
 # -- gradients -----------------------------------------------------------------------------------
 
 
-def _jacobian_errors(settings, cfg, design=None, v_lim=None):
+def _jacobian_errors(settings, cfg, design=None):
     """Largest relative error of every NLP constraint Jacobian column against central differences.
 
     The NLP's crossings run at the config's tolerances here (``nlp_reltol`` 1e-10): the derivative
@@ -57,13 +57,8 @@ def _jacobian_errors(settings, cfg, design=None, v_lim=None):
     run = Run(cfg, settings, lambda m: None)
     p, solver = run.p, run.solver
     design = p.full_design([np.mean(p.box[n]) for n in p.design_names]) if design is None else design
-    if p.max_speed:
-        p.set_humps([2.0])  # a fixed speed below the limit as well
-        sims = p.simulate_designs(design[None, :], np.array([v_lim]))
-        top = v_lim
-    else:
-        sims = p.simulate_designs(design[None, :])
-        top = run.objective_top(sims)
+    sims = p.simulate_designs(design[None, :])
+    top = run.objective_top(sims)
     # The samples of every series within half of its own peak (the exchange would take fewer), so
     # that every kind of row is differentiated; rows far below their peak are left out because
     # central differences of them are dominated by the integrator's error.
@@ -79,9 +74,8 @@ def _jacobian_errors(settings, cfg, design=None, v_lim=None):
     errors = []
     for i in range(x.size):
         # Steps (scaled variables) where truncation ~h^2 and integrator noise ~1/h balance, measured
-        # at reltol 1e-10: 1e-3 for the design (errors 5e-7..8e-6; 5e-5..5e-4 at 1e-2, up to 6e-4
-        # at 1e-5), 1e-4 for the speed, which also stretches the phases (1.4e-7; 1.4e-5 at 1e-3).
-        h = (1e-4 if solver.names[i] == "speed_limit" else 1e-3) * max(1.0, abs(x[i]))
+        # at reltol 1e-10: 1e-3 (errors 5e-7..8e-6; 5e-5..5e-4 at 1e-2, up to 6e-4 at 1e-5).
+        h = 1e-3 * max(1.0, abs(x[i]))
         e = np.zeros_like(x)
         e[i] = h
         fd = (np.asarray(g(x + e, [])).ravel() - np.asarray(g(x - e, [])).ravel()) / (2 * h)
@@ -96,15 +90,6 @@ def test_constraint_jacobian_against_central_differences_stiffness_and_damping()
     errors, kinds, n = _jacobian_errors(settings, _cfg(speeds=(4.0, 7.0), limit=2.0))
     assert n == 5
     assert {"objective", "series", "sag", "frequency"} <= kinds
-    assert max(errors) < 1e-5, errors
-
-
-def test_constraint_jacobian_against_central_differences_speed_limit_variable():
-    settings = OptimizeSettings(objective="max-speed-limit", free_damping=True,
-                                speed_limit=SpeedLimitSettings(v_min=1.0, v_max=10.0))
-    design = np.array([300e3, 500e3, 15e3, 25e3])
-    errors, kinds, n = _jacobian_errors(settings, _cfg(limit=0.5), design, v_lim=4.5)
-    assert n == 5 and "series" in kinds
     assert max(errors) < 1e-5, errors
 
 
@@ -334,7 +319,7 @@ def test_max_speed_limit_is_verified_by_the_speed_limit_search():
     speed_limit = SpeedLimitSettings(v_min=1.0, v_max=10.0, scan_step=0.5)
     cfg = _cfg(limit=0.5)
     result = run_optimize(cfg, OptimizeSettings(objective="max-speed-limit", scan_points=3, starts=1,
-                                                speed_points=6, speed_limit=speed_limit))
+                                                speed_limit=speed_limit))
     assert result["success"], result["message"]
     assert result["objective_unit"] == "m/s"
     bus = CITY.replace(k_front=result["k_front"], k_rear=result["k_rear"])
@@ -347,6 +332,50 @@ def test_max_speed_limit_is_verified_by_the_speed_limit_search():
                   criterion=ComfortCriterion("peak", 0.5)), speed_limit)["roads"][0]["recommended_limit"]
     assert result["objective"] >= start - 0.01, (result["objective"], start)
     assert result["objective_kmh"] == pytest.approx(result["objective"] * 3.6)
+
+
+def test_limit_gradient_against_differences_of_the_verified_limit():
+    # The search's model: dL/dk = -(dC/dk) / (dC/dv) at the crossing (implicit function theorem,
+    # central differences of the refined criterion). Oracle: central differences of the limit
+    # itself, located by the speed-limit search to 1e-7 m/s, on a smooth piece (damped city bus).
+    settings = OptimizeSettings(objective="max-speed-limit", speed_limit=SpeedLimitSettings(v_min=1.0, v_max=12.0))
+    run = Run(_cfg(limit=0.5), settings, lambda m: None)
+    search = run.limit_search
+    free = np.array([300e3, 500e3])
+    point = search.evaluate(free)
+    (road,) = search.model(point)["roads"]
+    assert point.limits[0] is not None and point.per_road[0]["limited_by"] == "comfort"
+    fine = dataclasses.replace(search.sl, tolerance=1e-7)
+    search.sl = fine
+    fd = np.zeros(2)
+    for i in range(2):
+        h = np.zeros(2)
+        h[i] = 2e-3 * free[i]
+        fd[i] = (search.evaluate(free + h).limits[0] - search.evaluate(free - h).limits[0]) / (2 * h[i])
+    # Per unit relative change of each stiffness [m/s], so that both components weigh alike.
+    model, oracle = road["dlimit"] * free, fd * free
+    assert np.max(np.abs(model - oracle)) < 2e-3 * np.max(np.abs(oracle)), (model, oracle)
+
+
+def test_max_speed_limit_beats_a_brute_force_grid_on_the_undamped_paper_bus():
+    # The default config's bus (undamped) has a rugged limit landscape: pieces 2-8 % of the
+    # stiffness wide, drops of 0.3-0.7 m/s where a lower resonance hump reaches the threshold.
+    # The oracle is the best verified limit over a 9 x 9 grid of the box.
+    from busopt.config import load_config
+
+    cfg = load_config(None)
+    settings = OptimizeSettings(objective="max-speed-limit", speed_limit=SpeedLimitSettings(v_max=8.0))
+    result = run_optimize(cfg, settings)
+    assert result["success"], result["message"]
+    assert all(s["converged"] for s in result["starts"])
+    run = Run(cfg, settings, lambda m: None)
+    p = run.p
+    grid = [run.true_limit(p.full_design([a, b]))[0] or 0.0
+            for a in np.linspace(*p.box["k_front"], 9) for b in np.linspace(*p.box["k_rear"], 9)]
+    assert result["objective"] >= max(grid), (result["objective"], max(grid))
+    # The reported limit is the speed-limit search's at the reported design.
+    design = p.full_design([result["k_front"], result["k_rear"]])
+    assert result["objective"] == pytest.approx(run.true_limit(design)[0], abs=1e-9)
 
 
 # -- the benchmark runs (its timings are never asserted: the machine is shared) --------------------

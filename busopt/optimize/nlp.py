@@ -10,7 +10,7 @@ from ..simulate import OUTPUT_ROW
 from ..speed_limit import THREADS
 from .problem import DESIGN, Problem, frequencies, sags
 
-SCALE = {"k_front": 1e5, "k_rear": 1e5, "c_front": 1e4, "c_rear": 1e4, "speed_limit": 1.0, "gamma": 1.0}
+SCALE = {"k_front": 1e5, "k_rear": 1e5, "c_front": 1e4, "c_rear": 1e4, "gamma": 1.0}
 IPOPT_OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: Samples join the NLP where |value| reaches this fraction of the current peak or bound (and
 #: their neighbours): a peak that drifts along the samples as the design changes stays inside.
@@ -75,7 +75,7 @@ class Solver:
     def __init__(self, problem: Problem):
         self.p = problem
         s = problem.settings
-        self.names = list(problem.design_names) + (["speed_limit"] if problem.max_speed else ["gamma"])
+        self.names = list(problem.design_names) + ["gamma"]
         self.scales = np.array([SCALE[n] for n in self.names])
         opts = {
             "ipopt.print_level": 0,
@@ -94,12 +94,8 @@ class Solver:
         p = self.p
         lo = [p.bounds[n][0] for n in p.design_names]
         hi = [p.bounds[n][1] for n in p.design_names]
-        if p.max_speed:
-            lo.append(p.v_range[0])
-            hi.append(p.v_range[1])
-        else:
-            lo.append(0.0)
-            hi.append(np.inf)
+        lo.append(0.0)
+        hi.append(np.inf)
         return np.array(lo) / self.scales, np.array(hi) / self.scales
 
     def build(self, selection: dict, max_iter: int | None = None, judge=None):
@@ -118,7 +114,7 @@ class Solver:
         design = [ca.MX(v) for v in p.start_design]
         for i, name in enumerate(p.design_names):
             design[DESIGN.index(name)] = phys[i]
-        top = phys[-1]  # gamma, or v_lim
+        top = phys[-1]  # gamma
         g, lbg, ubg, rows = [], [], [], []  # rows: (kind, key, scale) per block
         # Simulations: per route, only scenarios with selected samples.
         Ys = {}
@@ -127,7 +123,7 @@ class Solver:
             if not active:
                 continue
             B = ca.horzcat(*[p.bus_vector(design, p.scenarios(r)[j][1]) for j in active])
-            V = ca.horzcat(*[p.scenario_speed(r, j, top) for j in active])
+            V = ca.horzcat(*[p.scenario_speed(r, j) for j in active])
             fn = crossing.function if len(active) == 1 else crossing.function.map(len(active), "thread", min(THREADS, len(active)))
             Y = fn(B, V, crossing.road)
             M = None
@@ -167,7 +163,7 @@ class Solver:
                 axle = ser.quantity[1]
                 value = Y[OUTPUT_ROW[f"z_{axle}"], :] - Y[OUTPUT_ROW[f"y_{axle}"], :]
                 rate = Y[OUTPUT_ROW[f"dz_{axle}"], :] - Y[OUTPUT_ROW[f"dy_{axle}"], :]
-            speed = p.scenario_speed(ser.route, ser.scenario, top)
+            speed = p.scenario_speed(ser.route, ser.scenario)
             val = ca.vec(value[[offset + i for i in idx]])
             # Between neighbouring selected samples of one phase, the cubic Hermite interpolant of
             # the exact value and rate at 1/3 and 2/3: the bound then holds between samples too
@@ -211,8 +207,7 @@ class Solver:
                     lbg.append(lo)
                     ubg.append(hi)
                     rows.append(("frequency", (load, mode), 1.0, 1))
-        f = -top if p.max_speed else top
-        nlp = {"x": x, "f": f, "g": ca.vertcat(*g)}
+        nlp = {"x": x, "f": top, "g": ca.vertcat(*g)}
         options = dict(self.options)
         if max_iter is not None:
             options["ipopt.max_iter"] = int(max_iter)
@@ -240,34 +235,12 @@ class Solver:
         solver = ca.nlpsol("busopt_design", "ipopt", nlp, options)
         return solver, lbg, ubg, rows, watch
 
-    def trust_region(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Physical bounds of one exchange round around ``x`` (max-speed-limit): stiffness within a
-        factor 2, damping within a quarter of its range, the speed within 3 m/s."""
-        lo, hi = (b * self.scales for b in self.bounds())
-        tlo, thi = lo.copy(), hi.copy()
-        for i, name in enumerate(self.names):
-            if name.startswith("k_"):
-                tlo[i], thi[i] = x[i] / 2.0, x[i] * 2.0
-            elif name.startswith("c_"):
-                span = 0.25 * (hi[i] - lo[i])
-                tlo[i], thi[i] = x[i] - span, x[i] + span
-            elif name == "speed_limit":
-                tlo[i], thi[i] = x[i] - 3.0, x[i] + 3.0
-        return np.maximum(lo, tlo), np.minimum(hi, thi)
-
-    def solve(self, solver, lbg, ubg, x0, box=None):
+    def solve(self, solver, lbg, ubg, x0):
         lbx, ubx = self.bounds()
-        if box is not None:
-            lbx, ubx = box[0] / self.scales, box[1] / self.scales
         x0 = np.clip(np.asarray(x0, float) / self.scales, lbx, ubx)
         result = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         stats = solver.stats()
-        x = np.asarray(result["x"]).ravel()
-        full_lo, full_hi = self.bounds()
-        gap = 1e-7 * np.maximum(1.0, np.abs(x))
-        at_box = bool(np.any(((x - lbx <= gap) & (lbx > full_lo + gap)) | ((ubx - x <= gap) & (ubx < full_hi - gap))))
         return {
-            "at_box": at_box,
             "x": np.asarray(result["x"]).ravel() * self.scales,
             "lam_g": np.asarray(result["lam_g"]).ravel(),
             "lam_x": np.asarray(result["lam_x"]).ravel(),

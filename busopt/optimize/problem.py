@@ -170,11 +170,8 @@ class Problem:
                 for name, route in zip(self.road_names, cfg.routes)
             ]
         self.crossings = self.crossings_at["run"]
-        if self.max_speed:
-            self.humps = []  # fixed speeds below the limit where comfort is imposed too
-            self.speeds = None
-        else:
-            self.speeds = tuple(settings.speeds or cfg.speeds)
+        # max-speed-limit: one scenario per road and load case, at the limit (speed None).
+        self.speeds = (None,) if self.max_speed else tuple(settings.speeds or cfg.speeds)
         self.v_range = (sl.v_min, sl.v_max)
         self.comfort_limit = self.criterion.limit if (self.max_speed or settings.comfort_constraint) else None
         self._build_series()
@@ -182,13 +179,7 @@ class Problem:
     # -- structure ------------------------------------------------------------------------------
     def scenarios(self, r: int) -> list[tuple[float | None, int]]:
         """(speed, load) of every scenario of route ``r``; speed None is the variable limit."""
-        values = ([None] + list(self.humps)) if self.max_speed else self.speeds
-        return [(v, load) for v in values for load in range(len(self.load_vectors))]
-
-    def set_humps(self, humps) -> None:
-        """Replace the fixed speeds below the limit (max-speed-limit) and rebuild the rows."""
-        self.humps = sorted({round(float(u), 6) for u in humps})
-        self._build_series()
+        return [(v, load) for v in self.speeds for load in range(len(self.load_vectors))]
 
     def objective_text(self) -> str:
         """The objective in words, for messages and reports."""
@@ -225,13 +216,7 @@ class Problem:
                     self.series.append(Series("objective", r, j, (objective_q, x), None, value, load))
                 if self.comfort_limit is not None:
                     for x in comfort_rows:
-                        # At a hump (a fixed speed below the limit) the bound keeps a margin of
-                        # twice the accepted refinement excess: a hump exactly at the threshold
-                        # would end the comfortable band there (the limit is discontinuous).
-                        bound = self.comfort_limit
-                        if self.max_speed and value is not None:
-                            bound *= 1 - 2 * max(s.constraint_tolerance, 1e-4)
-                        self.series.append(Series("comfort", r, j, (comfort_q, x), bound, value, load))
+                        self.series.append(Series("comfort", r, j, (comfort_q, x), self.comfort_limit, value, load))
                 if s.travel_max is not None:
                     for axle in ("front", "rear"):
                         self.series.append(Series("travel", r, j, ("deflection", axle), s.travel_max, value, load))

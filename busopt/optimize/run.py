@@ -15,6 +15,7 @@ import numpy as np
 
 from ..speed_limit import KMH, THREADS, comfort_bands
 from ..simulate import hermite_peak, seat_name
+from .limit_search import LimitSearch
 from .nlp import CANDIDATE_FRACTION, IPOPT_OK, Solver, widen
 from .problem import DESIGN, Problem
 from .settings import OptimizeSettings
@@ -30,6 +31,8 @@ _MAX_ROUNDS = 12
 #: more than ABANDON_MARGIN above a converged start's objective (:meth:`Run.losing`).
 ABANDON_AFTER = 6
 ABANDON_MARGIN = 0.05
+#: max-speed-limit scan: speeds per batch of the ascending first-band search.
+SPEED_BLOCK = 8
 
 
 def _grid(problem: Problem) -> tuple[np.ndarray, list]:
@@ -89,17 +92,17 @@ class Run:
         self.p = Problem(cfg, settings)
         self.s = settings
         self.progress = progress
-        self.solver = Solver(self.p)
+        self.solver = None if self.p.max_speed else Solver(self.p)
         self.started = time.perf_counter()
         self.build_lock, self.best_lock = threading.Lock(), threading.Lock()
         self.best_finished = math.inf  # the best final objective of a converged start so far
+        self.limit_search = LimitSearch(self) if self.p.max_speed else None
 
     # -- max-speed-limit helpers -------------------------------------------------------------------
-    def speed_curves(self, designs) -> tuple[np.ndarray, np.ndarray]:
+    def speed_ratios(self, designs, speeds) -> np.ndarray:
         """Worst ratio value/bound of comfort and travel over roads and load cases, per design and
-        speed of a coarse grid of ``speed_points`` over ``[v_min, v_max]`` (refined peaks)."""
+        speed, ``(design, speed)`` (refined peaks, scan accuracy)."""
         p = self.p
-        speeds = np.linspace(*p.v_range, self.s.speed_points)
         n = designs.shape[0]
         ratio = np.zeros((n, speeds.size))
         checks = [("seat" if p.metric == "peak" else "metric", x, p.comfort_limit) for x in p.binding_seats]
@@ -118,31 +121,42 @@ class Run:
                         f, df = crossing.seat_motion(Y, where) if kind == "seat" else crossing.deflection(Y, where)
                         peak = hermite_peak(t, f, df, crossing.runs).reshape(n, speeds.size)
                     ratio = np.maximum(ratio, peak / bound)
-        return speeds, ratio
+        return ratio
 
-    def approximate_limits(self, designs) -> tuple[np.ndarray, np.ndarray, list]:
-        """Approximate recommended limit [m/s] per design from :meth:`speed_curves` (linear
-        interpolation of the first crossing; ``v_min`` where already violated there), the
-        violation at ``v_min``, and the humps (grid local maxima of the ratio above 0.7 below the
-        limit) per design."""
-        speeds, ratio = self.speed_curves(designs)
+    def approximate_limits(self, designs) -> tuple[np.ndarray, np.ndarray, int]:
+        """Approximate recommended limit [m/s] per design, the violation at ``v_min`` and the
+        crossings simulated.
+
+        Only the first band matters: the speeds of the speed-limit scan (``scan_step`` from
+        ``v_min``) are taken in ascending blocks of ``SPEED_BLOCK``, each design until its first
+        speed where comfort or travel (:meth:`speed_ratios`) is exceeded; the limit is interpolated
+        linearly between that speed and the one before (``v_min`` where it is exceeded already).
+        """
+        speeds = self.s.speed_limit.scan_speeds
         n = designs.shape[0]
-        limits = np.full(n, speeds[-1])
-        humps = []
-        for i in range(n):
-            bad = np.flatnonzero(ratio[i] > 1)
-            if bad.size:
-                j = bad[0]
-                if j == 0:
-                    limits[i] = speeds[0]
+        limits, v0_violation, last = np.full(n, speeds[-1]), np.zeros(n), np.zeros(n)
+        alive, crossings = np.arange(n), 0
+        for first in range(0, speeds.size, SPEED_BLOCK):
+            block = speeds[first:first + SPEED_BLOCK]
+            ratio = self.speed_ratios(designs[alive], block)
+            crossings += ratio.size * len(self.p.load_vectors) * len(self.p.crossings)
+            if first == 0:
+                v0_violation[alive] = ratio[:, 0] - 1
+            before = np.concatenate([last[alive][:, None], ratio[:, :-1]], axis=1)
+            over = ratio > 1
+            hit = over.any(axis=1)
+            for row in np.flatnonzero(hit):
+                j = int(np.argmax(over[row]))
+                if first + j == 0:
+                    limits[alive[row]] = speeds[0]
                 else:
-                    f0, f1 = ratio[i, j - 1] - 1, ratio[i, j] - 1
-                    limits[i] = speeds[j - 1] + (speeds[j] - speeds[j - 1]) * (-f0) / (f1 - f0)
-            r = ratio[i]
-            peaks = [speeds[k] for k in range(1, speeds.size - 1)
-                     if r[k] >= r[k - 1] and r[k] >= r[k + 1] and r[k] >= 0.7 and speeds[k] < limits[i]]
-            humps.append(peaks)
-        return limits, ratio[:, 0] - 1, humps
+                    f0, f1 = before[row, j] - 1, ratio[row, j] - 1
+                    limits[alive[row]] = block[j] - (block[j] - speeds[first + j - 1]) * f1 / (f1 - f0)
+            last[alive] = ratio[:, -1]
+            alive = alive[~hit]
+            if not alive.size:
+                break
+        return limits, v0_violation, crossings
 
     def true_limit(self, design) -> tuple[float | None, dict]:
         """The recommended limit of a design: the worst road's, from the speed-limit search."""
@@ -165,9 +179,8 @@ class Run:
         t0 = time.perf_counter()
         free, axes = _grid(p)
         designs = np.array([p.full_design(v) for v in free])
-        humps = None
         if p.max_speed:
-            limits, v0_violation, humps = self.approximate_limits(designs)
+            limits, v0_violation, n_sims = self.approximate_limits(designs)
             viol = np.concatenate([p.static_violation(designs), np.maximum(v0_violation, 0)[:, None]], axis=1)
             objective = limits
         else:
@@ -176,14 +189,14 @@ class Run:
         merit = _merit(viol, objective, self.s.constraint_tolerance, p.max_speed)
         shape = tuple(a.size for a in axes)
         minima = _grid_minima(merit, shape)
-        per_design = (self.s.speed_points * len(p.load_vectors) if p.max_speed else len(p.scenarios(0)))
-        n_sims = designs.shape[0] * per_design * len(p.crossings)
+        if not p.max_speed:
+            n_sims = designs.shape[0] * len(p.scenarios(0)) * len(p.crossings)
         seconds = time.perf_counter() - t0
         self.progress(f"optimize: scanned {designs.shape[0]} designs ({n_sims} crossings) in {seconds:.2f} s; "
                       f"{len(minima)} local minima")
         return {
             "free": free, "designs": designs, "axes": axes, "objective": objective, "violation": viol,
-            "merit": merit, "minima": minima, "seconds": seconds, "crossings": n_sims, "humps": humps,
+            "merit": merit, "minima": minima, "seconds": seconds, "crossings": n_sims,
         }
 
     # -- one start ---------------------------------------------------------------------------------
@@ -209,20 +222,18 @@ class Run:
             chosen |= widen(over, v.size) if over.size else set()
         return selection, violated
 
-    def run_start(self, label: str, design: np.ndarray, v_lim: float | None, humps=()) -> dict:
+    def run_start(self, label: str, design: np.ndarray) -> dict:
+        """IPOPT from ``design`` with exchange rounds (``max-speed-limit``: :class:`LimitSearch`)."""
+        if self.p.max_speed:
+            return self.limit_search.run_start(label, design, self.progress)
         p, solver = self.p, self.solver
         t0 = time.perf_counter()
         free = np.array([design[DESIGN.index(n)] for n in p.design_names])
         lo, hi = (b * solver.scales for b in solver.bounds())
         free = np.clip(free, lo[:-1], hi[:-1])
         design = p.full_design(free)
-        if p.max_speed:
-            p.set_humps(humps)
-            top = float(np.clip(v_lim if v_lim is not None else p.v_range[0], *p.v_range))
-            sims = p.simulate_designs(design[None, :], np.array([top]), accuracy="nlp")
-        else:
-            sims = p.simulate_designs(design[None, :], accuracy="nlp")
-            top = self.objective_top(sims)
+        sims = p.simulate_designs(design[None, :], accuracy="nlp")
+        top = self.objective_top(sims)
         selection, _ = self.select(sims, top, None)
         iterations, rounds, status = 0, 0, "not started"
         x = np.r_[free, top]
@@ -233,74 +244,36 @@ class Run:
             if budget <= 0:
                 status = "Maximum_Iterations_Exceeded"
                 break
-            judge = None if p.max_speed else functools.partial(self.losing, done=iterations)
+            judge = functools.partial(self.losing, done=iterations)
             with self.build_lock:  # CasADi objects are built one at a time; they run in parallel
                 nlp, lbg, ubg, rows, _watch = solver.build({k: v for k, v in selection.items() if v}, budget, judge)
-            box = solver.trust_region(x) if p.max_speed else None
-            res = solver.solve(nlp, lbg, ubg, x, box)
+            res = solver.solve(nlp, lbg, ubg, x)
             iterations += res["iterations"]
             status = res["status"]
             x = res["x"]
             design = p.full_design(x[:-1])
+            sims = p.simulate_designs(design[None, :], accuracy="nlp")
             if status == "User_Requested_Stop":  # abandoned by :meth:`losing`
-                sims = p.simulate_designs(design[None, :], accuracy="nlp")
                 abandoned = (f"abandoned after {iterations} iterations at objective {self.objective_top(sims):.4g}, "
                              f"more than {ABANDON_MARGIN:.0%} above a finished start's {self.best_finished:.4g}")
                 break
-            if not p.max_speed:
-                sims = p.simulate_designs(design[None, :], accuracy="nlp")
-                selection, violated = self.select(sims, x[-1], selection)
-                x = np.r_[x[:-1], max(x[-1], self.objective_top(sims))]
-                if not violated:
-                    break
-                continue
-            sims = p.simulate_designs(design[None, :], np.array([x[-1]]), accuracy="nlp")
             selection, violated = self.select(sims, x[-1], selection)
-            if status not in IPOPT_OK:
+            x = np.r_[x[:-1], max(x[-1], self.objective_top(sims))]
+            if not violated:
                 break
-            if violated or res["at_box"]:  # rows went stale, or the trust region stopped the step
-                violated = True
-                continue
-            limit, per_road = self.true_limit(design)
-            tol = self.s.speed_limit.tolerance
-            if limit is not None and limit >= x[-1] - tol:
-                # Verified; humps above the limit no longer constrain anything.
-                if any(u > x[-1] for u in p.humps):
-                    p.set_humps([u for u in p.humps if u <= x[-1]])
-                    sims = p.simulate_designs(design[None, :], np.array([x[-1]]), accuracy="nlp")
-                    selection, _ = self.select(sims, x[-1], None)
-                    violated = True
-                    continue
-                break
-            # A hump below v_lim exceeds the threshold: impose comfort at its top as well.
-            new = []
-            for found in per_road.values():
-                speeds = np.asarray(found["scan"]["speed"])
-                crit = np.asarray(found["scan"]["criterion"])
-                below = (speeds > (limit if limit is not None else p.v_range[0])) & (speeds < x[-1])
-                if below.any():
-                    new.append(float(speeds[below][np.argmax(crit[below])]))
-            if not new or all(any(abs(u - h) < 1e-6 for h in p.humps) for u in new):
-                violated = True
-                break
-            p.set_humps(list(p.humps) + new)
-            sims = p.simulate_designs(design[None, :], np.array([x[-1]]), accuracy="nlp")
-            selection, _ = self.select(sims, x[-1], None)
-            violated = True
         n_rows = sum(len(v) for v in selection.values())
         seconds = time.perf_counter() - t0
         converged = status in IPOPT_OK and not violated
-        if converged and not p.max_speed:
+        if converged:
             with self.best_lock:
                 self.best_finished = min(self.best_finished, float(x[-1]))
         outcome = abandoned or f"IPOPT {status} after {iterations} iterations"
         self.progress(f"optimize: start {label}: {outcome} ({rounds} round(s), {n_rows} sample rows) in {seconds:.2f} s")
         return {
-            "label": label, "design": design, "v_lim": float(x[-1]) if p.max_speed else None,
+            "label": label, "design": design, "v_lim": None,
             "status": status, "iterations": iterations, "rounds": rounds, "seconds": seconds,
             "converged": converged, "abandoned": abandoned, "lam_g": res["lam_g"], "lam_x": res["lam_x"],
             "rows": rows, "x_scaled": x / solver.scales, "sample_rows": n_rows,
-            "humps": list(p.humps) if p.max_speed else [],
         }
 
     def losing(self, iteration: int, objective: float, feasible: bool, done: int = 0) -> bool:
@@ -321,12 +294,14 @@ class Run:
         return feasible and objective > self.best_finished * (1 + ABANDON_MARGIN)
 
     def run_starts(self, starts: list) -> list[dict]:
-        """Every start, ``THREADS`` at a time (CasADi releases the GIL while IPOPT and CVODES run);
-        ``max-speed-limit`` starts one after another (each changes the problem's humps)."""
-        if self.p.max_speed or THREADS == 1 or len(starts) < 2:
+        """Every start, ``THREADS`` at a time (CasADi releases the GIL while IPOPT and CVODES run)."""
+        if THREADS == 1 or len(starts) < 2:
             return [self.run_start(*start) for start in starts]
-        # One simulation first builds the single-crossing batches here, not in two threads at once.
-        self.p.simulate_designs(starts[0][1][None, :], accuracy="nlp")
+        # One evaluation first builds the single-crossing batches here, not in two threads at once.
+        if self.p.max_speed:
+            self.limit_search.model(self.limit_search.evaluate(starts[0][1][[DESIGN.index(n) for n in self.p.design_names]]))
+        else:
+            self.p.simulate_designs(starts[0][1][None, :], accuracy="nlp")
         with ThreadPoolExecutor(max_workers=min(THREADS, len(starts))) as pool:
             return list(pool.map(lambda start: self.run_start(*start), starts))
 
@@ -341,6 +316,8 @@ class Run:
         """Price of each entry: objective improvement per unit relaxation of its bound."""
         p, solver = self.p, self.solver
         out = np.zeros(len(p.entries))
+        if p.max_speed:  # the trust-region search has no NLP multipliers
+            return out
         lam = start["lam_g"]
         pos = 0
         by_series = {}
@@ -532,9 +509,7 @@ def run_optimize(cfg, settings: OptimizeSettings = OptimizeSettings(), progress=
     scan = run.scan()
     starts = []
     for rank, i in enumerate(scan["minima"][: settings.starts], start=1):
-        v0 = float(scan["objective"][i]) if p.max_speed else None
-        humps = scan["humps"][i] if p.max_speed else ()
-        starts.append((f"scan {rank}", scan["designs"][i], v0, humps))
+        starts.append((f"scan {rank}", scan["designs"][i]))
     if settings.start_from_bus:
         # The config's bus, clipped into the scan box (the bounds and what the sag limits allow):
         # the paper's own springs sag far beyond any bus, and IPOPT wanders from there.
@@ -542,19 +517,12 @@ def run_optimize(cfg, settings: OptimizeSettings = OptimizeSettings(), progress=
         for name in p.design_names:
             i = DESIGN.index(name)
             start[i] = float(np.clip(start[i], *p.box[name]))
-        v0, humps = None, ()
-        if p.max_speed:
-            limits, _, hump_list = run.approximate_limits(start[None, :])
-            v0, humps = float(limits[0]), hump_list[0]
-        starts.append(("bus", start, v0, humps))
+        starts.append(("bus", start))
     results = run.run_starts(starts)
 
-    # Judge every start by a fresh simulation with refined peaks (max-speed-limit: with the humps
-    # of that start, so that its multipliers map onto its own rows).
+    # Judge every start by a fresh simulation with refined peaks.
     judged = []
     for res in results:
-        if p.max_speed:
-            p.set_humps(res["humps"])
         report = run.report_design(res["label"], res["design"], res["v_lim"], run.multipliers(res))
         judged.append((res, report))
 
@@ -596,8 +564,6 @@ def run_optimize(cfg, settings: OptimizeSettings = OptimizeSettings(), progress=
                    f"{best_res['label']}; best point {design_text}")
     progress(f"optimize: {message}")
 
-    if p.max_speed:  # the best start's humps for the histories; the comparisons at their own limits
-        p.set_humps([])
     comparisons = []
     bus_design = p.start_design
     comparisons.append(run.report_design("start (config bus)", bus_design))

@@ -121,8 +121,6 @@ class OptimizeSettings:
         sag limits allow) (default false: the scan covers the box; the paper's bus clipped lands
         in the softest corner, where IPOPT needed 100+ iterations to end in a worse local minimum).
         The starting design is reported among the comparisons either way.
-    speed_points : int
-        ``max-speed-limit``: speeds of the seeding scan over ``[v_min, v_max]`` (default 12).
     tol : float
         IPOPT's ``tol`` (default 1e-6).
     nlp_reltol : float
@@ -162,7 +160,6 @@ class OptimizeSettings:
     scan_points_damping: int = 3
     starts: int = 5
     start_from_bus: bool = False
-    speed_points: int = 12
     tol: float = 1e-6
     nlp_reltol: float = 1e-8
     max_iter: int = 100
@@ -198,7 +195,6 @@ class OptimizeSettings:
         _whole(s, "scan_points", self.scan_points, 2)
         _whole(s, "scan_points_damping", self.scan_points_damping, 1)
         _whole(s, "starts", self.starts, 0)
-        _whole(s, "speed_points", self.speed_points, 2)
         _whole(s, "max_iter", self.max_iter, 1)
         if self.starts == 0 and not self.start_from_bus:
             raise ParameterError("optimize.starts = 0 with start_from_bus = false leaves IPOPT no start")
