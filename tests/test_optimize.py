@@ -334,7 +334,7 @@ def test_max_speed_limit_is_verified_by_the_speed_limit_search():
     assert result["objective_kmh"] == pytest.approx(result["objective"] * 3.6)
 
 
-def test_limit_gradient_against_differences_of_the_verified_limit():
+def test_limit_gradient_and_threshold_price_against_differences_of_the_verified_limit():
     # The search's model: dL/dk = -(dC/dk) / (dC/dv) at the crossing (implicit function theorem,
     # central differences of the refined criterion). Oracle: central differences of the limit
     # itself, located by the speed-limit search to 1e-7 m/s, on a smooth piece (damped city bus).
@@ -355,6 +355,13 @@ def test_limit_gradient_against_differences_of_the_verified_limit():
     # Per unit relative change of each stiffness [m/s], so that both components weigh alike.
     model, oracle = road["dlimit"] * free, fd * free
     assert np.max(np.abs(model - oracle)) < 2e-3 * np.max(np.abs(oracle)), (model, oracle)
+    # The price of the comfort threshold, 1 / (dC/dv), against the limits at thresholds 0.5 -+ 2e-3.
+    price = search.threshold_price(point, search.model(point))
+    limits = []
+    for threshold in (0.498, 0.502):
+        search.limit = threshold
+        limits.append(search.evaluate(free).limits[0])
+    assert price == pytest.approx((limits[1] - limits[0]) / 4e-3, rel=2e-3)
 
 
 def test_max_speed_limit_beats_a_brute_force_grid_on_the_undamped_paper_bus():

@@ -18,14 +18,13 @@ Objectives (``OptimizeSettings.objective``):
     weighted crossing (:func:`busopt.comfort.crossing_comfort_function`), smooth in the design:
     one NLP row per seat and scenario, no epigraph over samples.
 ``max-speed-limit``
-    the recommended speed limit (:mod:`busopt.speed_limit`) on the worst road, maximised. The
-    speed is a variable ``v_lim``; comfort and travel are imposed at ``v_lim`` itself and at the
-    *humps* below it (local maxima of the criterion against speed, at fixed speeds): a local
-    reduction of "comfortable at every speed up to the limit". The humps come from the seeding
-    scan; after each solve the design's limit is verified by the speed-limit search, and a hump
-    found above the threshold below ``v_lim`` joins the problem, which is solved again. Steps are
-    kept in a trust region (stiffness within a factor 2, speed within 3 m/s) so that the sample
-    rows chosen at the start of a round stay representative.
+    the recommended speed limit (:mod:`busopt.speed_limit`) on the worst road, maximised, with
+    travel imposed at the limit. The limit is a piecewise-smooth function of the design (it drops
+    where a lower resonance hump of the criterion reaches the threshold), so it is climbed by a
+    trust-region search on the verified limit itself (:mod:`busopt.optimize.limit_search`: slopes
+    by the implicit function theorem, humps kept below the threshold, a linear program solved by
+    IPOPT per step, every step checked by the speed-limit search), from the best designs of a scan
+    that follows each design's first comfortable band.
 
 Constraints: the comfort criterion ``metric <= limit`` (``[comfort]``) at every comfort seat in every
 scenario (off unless ``comfort_constraint``, see below); suspension travel ``|z - y| <= travel_max`` at each axle; static sag

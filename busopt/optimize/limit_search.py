@@ -198,7 +198,7 @@ class LimitSearch:
                 dL = np.zeros(n)
             else:
                 dL = -dC_dd / dC_dv
-            road = {"limit": L, "dlimit": dL,
+            road = {"limit": L, "dlimit": dL, "dC_dv": dC_dv,
                     "humps": [(crit[j * m], grad(crit, j)) for j in range(1, len(speeds))]}
             if self.travel_max is not None:
                 road["travel"] = (travel[0], grad(travel, 0), (travel[-2] - travel[-1]) / (2 * STEP_SPEED))
@@ -255,8 +255,18 @@ class LimitSearch:
         if not solver.stats()["success"]:
             return np.zeros(n), 0.0
         sol = np.asarray(res["x"]).ravel()
-        gain = -float(res["f"]) - point.merit
-        return sol[:n] * scale, gain
+        return sol[:n] * scale, -float(res["f"]) - point.merit
+
+    def threshold_price(self, point: Point, model: dict) -> float | None:
+        """What raising the comfort threshold by one unit of the criterion would add to the limit
+        [m/s per m/s^2]: ``1 / (dC/dv)`` on the binding road (implicit function theorem), or None
+        where the limit is not set by comfort."""
+        if not model or point.limit is None:
+            return None
+        r = int(np.argmin(point.limits))
+        if point.per_road[r]["limited_by"] != "comfort" or model["roads"][r]["dC_dv"] <= 0:
+            return None
+        return 1.0 / model["roads"][r]["dC_dv"]
 
     # -- one start ---------------------------------------------------------------------------------
     def run_start(self, label: str, design: np.ndarray, progress) -> dict:
@@ -293,10 +303,8 @@ class LimitSearch:
         converged = status == "Solve_Succeeded" and point.limit is not None and point.violation <= self.p.settings.constraint_tolerance
         progress(f"optimize: start {label}: limit {point.limit if point.limit is not None else float('nan'):.4f} m/s, "
                  f"{status} after {steps} trust-region steps ({rejected} rejected) in {seconds:.2f} s")
-        n_x = len(self.names) + 1
         return {
             "label": label, "design": point.design, "v_lim": point.limit, "status": status, "iterations": steps,
             "rounds": steps, "seconds": seconds, "converged": converged, "abandoned": None,
-            "lam_g": np.zeros(0), "lam_x": np.zeros(n_x), "rows": [], "x_scaled": np.r_[point.free, point.limit or 0.0],
-            "sample_rows": 0, "humps": [],
+            "threshold_price": self.threshold_price(point, model),
         }

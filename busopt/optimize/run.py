@@ -315,9 +315,9 @@ class Run:
     def multipliers(self, start: dict) -> np.ndarray:
         """Price of each entry: objective improvement per unit relaxation of its bound."""
         p, solver = self.p, self.solver
+        if p.max_speed:
+            return self.limit_prices(start)
         out = np.zeros(len(p.entries))
-        if p.max_speed:  # the trust-region search has no NLP multipliers
-            return out
         lam = start["lam_g"]
         pos = 0
         by_series = {}
@@ -342,6 +342,19 @@ class Run:
             elif entry.kind == "comfort-objective":
                 i = len(solver.names) - 1
                 out[e] = max(float(start["lam_x"][i]), 0.0)
+        return out
+
+    def limit_prices(self, start: dict) -> list:
+        """:meth:`multipliers` for ``max-speed-limit``: the comfort entry that sets the limit (the
+        largest comfort value at the limit) is priced by the search's ``threshold_price`` [m/s per
+        unit of the criterion]; the search computes no other prices (None)."""
+        p = self.p
+        out = [None] * len(p.entries)
+        comfort = [e for e, entry in enumerate(p.entries) if entry.kind == "comfort"]
+        if start["v_lim"] is None or start["threshold_price"] is None or not comfort:
+            return out
+        values = p.assess(start["design"][None, :], v_lims=np.array([start["v_lim"]]))["values"][0]
+        out[max(comfort, key=lambda e: values[e])] = start["threshold_price"]
         return out
 
     def entry_names(self, v_lim=None) -> list[str]:
@@ -386,8 +399,14 @@ class Run:
                 "satisfied": bool(viol <= tol),
             }
             if multipliers is not None:
-                item["multiplier"] = float(multipliers[e])
+                item["multiplier"] = None if multipliers[e] is None else float(multipliers[e])
             constraints.append(item)
+        if p.max_speed and objective is not None and any(r["limited_by"] == "comfort" for r in per_road.values()):
+            # The limit is where comfort reaches the threshold: that entry binds, although at the
+            # admissible end of the limit's final bracket it is up to tolerance x dC/dv below it.
+            binding = max((c for c in constraints if c["kind"] == "comfort"), key=lambda c: c["value"], default=None)
+            if binding is not None:
+                binding["active"] = True
         design_dict = {name: float(design[i]) for i, name in enumerate(DESIGN)}
         out = {
             "name": label,
