@@ -12,7 +12,8 @@ Method
 1. Batch scan: ``C`` on a uniform grid of step ``scan_step`` over ``[v_min, v_max]``, every speed in
    one thread-mapped call of the cached crossing function (speed is an ordinary parameter of the
    phase integrators, so one compiled function serves every speed). The scan only has to tell on
-   which side of the threshold each speed lies: it runs at reltol 1e-6 (abstol 1e-8), and the
+   which side of the threshold each speed lies: it runs at reltol 1e-5 on a coarser output grid
+   (:data:`SPEED_SCAN_RELTOL`), and the
    speeds within 1 % of the threshold are evaluated again at the run's tolerances.
 2. Root finding on every sign change of ``C(v) - limit`` between neighbouring scan speeds, by a
    bracketing method (Illinois regula falsi, with a bisection step whenever two steps did not halve
@@ -66,8 +67,17 @@ THREADS = max(1, min(os.cpu_count() or 1, 8))
 #: Largest number of crossings evaluated in one mapped call (bounds the memory of a batch).
 CHUNK = 128
 METRICS = ("peak", "weighted_rms", "vdv")
-#: reltol of the batch scans (abstol 1e-2 of it), which only tell designs or speeds apart.
+#: reltol of the optimiser's design scans (abstol 1e-2 of it), which only rank designs.
 SCAN_RELTOL = 1e-6
+#: The speed scan only tells on which side of the threshold each speed lies, and every speed
+#: within 1 % of it is evaluated again at the run's tolerances: for the peak criterion reltol 1e-5
+#: and samples every 0.2 m (at least 11 per phase) are enough. Measured on the paper's bus
+#: (undamped) and the city bus, 1-20 m/s: within 2.7e-3 relative of the run's criterion (reltol
+#: 1e-6 on the run's grid: 4.2e-3), in 0.6 of the time (42 ms against 67 ms for 77 speeds). The
+#: ISO metrics keep reltol 1e-6: at 1e-5 a_w was 14 % off at 2 m/s on the undamped bus (0.02
+#: m/s^2; within 0.4 % from 0.1 m/s^2 up).
+SPEED_SCAN_RELTOL = {"peak": 1e-5, "weighted_rms": 1e-6, "vdv": 1e-6}
+SPEED_SCAN_SPACING, SPEED_SCAN_MIN_SAMPLES = 0.2, 11
 
 
 def thread_order(n: int) -> np.ndarray:
@@ -265,7 +275,7 @@ class Crossing:
 
     def __init__(self, route, wheelbase: float, tail: float, model: str, options, name: str = "road"):
         self.route, self.name, self.model = route, name, model
-        self.options, self.tail, self._scan = options, tail, None
+        self.options, self.tail, self._scan = options, tail, {}
         self.wheelbase = float(wheelbase)
         self.phases = plan_phases(route, wheelbase, tail, options)
         self.structure, self.road = crossing_inputs(self.phases)
@@ -314,13 +324,19 @@ class Crossing:
             out[list(index), i:j, :] = Y[:, : j - i, :]
         return out
 
-    def scan_version(self) -> "Crossing":
-        """The same road at scan tolerances (reltol 1e-6, abstol 1e-8, or the run's if looser)."""
-        if self._scan is None:
-            options = self.options.loosened(SCAN_RELTOL)
-            self._scan = self if options == self.options else Crossing(
+    def scan_version(self, metric: str = "peak") -> "Crossing":
+        """The same road for the speed scan of ``metric``: :data:`SPEED_SCAN_RELTOL` (or the run's
+        if looser) and a coarser output grid (a scan's samples are its own; nothing maps them to
+        the run's)."""
+        reltol = SPEED_SCAN_RELTOL[metric]
+        if reltol not in self._scan:
+            options = dataclasses.replace(
+                self.options.loosened(reltol),
+                sample_spacing=max(self.options.sample_spacing, SPEED_SCAN_SPACING),
+                min_samples=min(self.options.min_samples, SPEED_SCAN_MIN_SAMPLES))
+            self._scan[reltol] = self if options == self.options else Crossing(
                 self.route, self.wheelbase, self.tail, self.model, options, self.name)
-        return self._scan
+        return self._scan[reltol]
 
     def comfort(self, buses, speeds, seats, metric: str) -> np.ndarray:
         """Whole-crossing ISO 2631 metric (``weighted_rms`` or ``vdv``) per seat and crossing,
@@ -488,7 +504,7 @@ def comfort_bands(crossing: Crossing, buses: list, seats, settings: SpeedLimitSe
     speeds = settings.scan_speeds
     # The scan only decides on which side of the threshold each speed lies: it runs at looser
     # tolerances, and the speeds within 1 % of the threshold are evaluated again at the run's.
-    crit = _criterion(crossing.scan_version(), buses, seats, speeds, metric)
+    crit = _criterion(crossing.scan_version(metric), buses, seats, speeds, metric)
     close = np.flatnonzero(np.abs(crit - limit) <= 0.01 * limit)
     if close.size:
         crit[close] = _criterion(crossing, buses, seats, speeds[close], metric)

@@ -18,6 +18,7 @@ from busopt.speed_limit import (
     Crossing,
     SpeedLimitSettings,
     _chunk_size,
+    _criterion,
     _refine_crossings,
     comfort_bands,
     run_speed_limit,
@@ -63,6 +64,25 @@ def test_batch_crossing_peaks_match_simulation_result_peak(speed):
     defl, rate = crossing.deflection(Y, "rear")
     res = simulate(PAPER, SECTION, speed, seats=SEATS, tail=TAIL, options=OPTIONS)
     assert hermite_peak(t, defl, rate, crossing.runs)[0] == pytest.approx(res.peak("rear_axle", "deflection"), rel=1e-12)
+
+
+@pytest.mark.parametrize("bus", [PAPER, Bus.city_bus_12m()], ids=["paper-undamped", "city-damped"])
+@pytest.mark.parametrize("metric", ["peak", "weighted_rms"])
+def test_the_speed_scan_is_well_inside_the_recheck_band(bus, metric):
+    # The scan (reltol 1e-5, samples every 0.2 m) only tells the sides of the threshold apart, and
+    # speeds within 1 % of it are evaluated again at the run's tolerances: its criterion must stay
+    # well inside that band (here within a third of it) at the default grid, at every speed where
+    # the criterion is at least 0.05 m/s^2 (no comfort threshold is lower: ISO 2631-1's lowest
+    # band ends at 0.315 m/s^2). The peak's worst is at 1-1.25 m/s on the undamped bus, 2.7e-3
+    # (the former scan, reltol 1e-6 on the run's grid, was 4.2e-3 off there).
+    crossing = Crossing(SECTION, bus.wheelbase, 20.0, "halfcar", SolverOptions(), "section")
+    scan = crossing.scan_version(metric)
+    assert scan.n_samples < crossing.n_samples / 3
+    speeds = np.linspace(1.0, 20.0, 77 if metric == "peak" else 20)
+    vec = [np.asarray(parameter_vector(bus), float)]
+    exact = _criterion(crossing, vec, SEATS, speeds, metric)
+    approx = _criterion(scan, vec, SEATS, speeds, metric)
+    assert np.max(np.abs(approx - exact)[exact >= 0.05] / exact[exact >= 0.05]) < 0.01 / 3
 
 
 def test_batches_dealt_out_to_threads_keep_every_column_in_place():
