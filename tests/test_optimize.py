@@ -174,19 +174,65 @@ def test_parallel_starts_and_abandoned_starts_leave_the_winner_unchanged(monkeyp
     assert fast["iterations_all_starts"] < serial["iterations_all_starts"]
 
 
-def test_a_start_is_abandoned_only_when_feasible_and_clearly_behind():
-    from busopt.optimize.run import ABANDON_AFTER, ABANDON_MARGIN
+def test_a_start_is_abandoned_only_when_feasible_clearly_behind_and_converging_or_stalled():
+    from busopt.optimize.run import ABANDON_GAP, ABANDON_MARGIN, ABANDON_WINDOW
 
     run = Run(_cfg(), OptimizeSettings(), lambda m: None)
     behind = 1.0 * (1 + ABANDON_MARGIN) * 1.01
-    late = ABANDON_AFTER + 1  # the callback's count starts at IPOPT's iteration 0
-    assert not run.losing(late, behind, True)  # no start has finished yet
+    small, large = 0.5 * ABANDON_GAP, 10.0
+    assert not run.losing(1, behind, True, small, [])  # no start has finished yet
     run.best_finished = 1.0
-    assert run.losing(late, behind, True)
-    assert not run.losing(late - 1, behind, True)  # too early
-    assert run.losing(late - 1, behind, True, done=1)  # iterations of earlier rounds count
-    assert not run.losing(late, behind, False)  # an infeasible iterate says nothing
-    assert not run.losing(late, 1.0 * (1 + ABANDON_MARGIN) * 0.99, True)
+    assert run.losing(1, behind, True, small, [])  # converging to a worse point
+    assert not run.losing(1, behind, False, small, [])  # an infeasible iterate says nothing
+    assert not run.losing(1, 1.0 * (1 + ABANDON_MARGIN) * 0.99, True, small, [])  # within the margin
+    assert not run.losing(1, behind, True, large, [])  # far from converged: it may still win
+    # Stalled: the gap not below half its largest over the window before.
+    flat = [large] * ABANDON_WINDOW
+    assert run.losing(1, behind, True, 0.6 * large, list(flat))
+    assert not run.losing(1, behind, True, 0.4 * large, list(flat))
+    assert not run.losing(1, behind, True, large, flat[:-1])  # not a whole window yet
+    # A gap that first rises (IPOPT's start multipliers) and then falls is not stalled.
+    assert not run.losing(1, behind, True, large, [1.0, 50.0, 400.0] + [100.0] * (ABANDON_WINDOW - 3))
+    gaps = []
+    run.losing(1, behind, True, 3.0, gaps)
+    assert gaps == [3.0]  # every gap is recorded, abandoned or not
+
+
+def test_complementarity_counts_each_multiplier_against_its_own_bound():
+    from busopt.optimize.nlp import complementarity
+
+    value = np.array([0.5, 0.5, 2.0, 1.0])
+    lo = np.array([0.0, 0.0, -np.inf, 1.0])
+    hi = np.array([1.0, 1.0, 3.0, np.inf])
+    lam = np.array([2.0, -4.0, 0.5, -1.0])  # upper, lower, upper, lower (the last one at its bound)
+    assert complementarity(value, lo, hi, lam) == pytest.approx(2.0 * 0.5 + 4.0 * 0.5 + 0.5 * 1.0 + 0.0)
+    assert complementarity(value, lo, hi, np.zeros(4)) == 0.0
+
+
+def test_free_damping_abandonment_keeps_a_winner_that_overshoots_early():
+    # City bus, damping free, 4 and 8 m/s: the best start's objective rises to 13 % above its final
+    # value at IPOPT iterations 5-9, with a large complementarity. Run it again as if another
+    # start had already finished 2 % above its optimum: the session-2 rule (5 % above a finished
+    # start from iteration 6) would have abandoned it; this one must let it converge.
+    route = Route.single(CosineSection(0.03, 10.6, 2), "paper section")
+    cfg = RunConfig(bus=CITY, seats=(0.0, 4.5, 9.0), route=route, routes=(route,), speeds=(4.0, 8.0), tail=20.0,
+                    options=SolverOptions(), criterion=ComfortCriterion("peak", 0.5))
+    run = Run(cfg, OptimizeSettings(free_damping=True), lambda m: None)
+    scan = run.scan()
+    design = scan["designs"][scan["minima"][0]]
+    alone = run.run_start("alone", design)
+    assert alone["converged"]
+    final = float(alone["x_scaled"][-1])
+    run.best_finished = 1.02 * final
+    seen = []
+    judge = run.losing
+    run.losing = lambda it, objective, feasible, gap, gaps: seen.append((len(gaps), objective, feasible)) or judge(
+        it, objective, feasible, gap, gaps)
+    again = run.run_start("again", design)
+    assert not again["abandoned"] and again["converged"]
+    assert float(again["x_scaled"][-1]) == pytest.approx(final, rel=1e-9)
+    old_rule = [it for it, objective, feasible in seen if it > 6 and feasible and objective > 1.05 * run.best_finished]
+    assert old_rule, "the case no longer overshoots: the test would prove nothing"
 
 
 def test_the_watch_judges_the_largest_selected_sample_not_the_epigraph_variable():
@@ -199,13 +245,13 @@ def test_the_watch_judges_the_largest_selected_sample_not_the_epigraph_variable(
     top = run.objective_top(sims)
     selection, _ = run.select(sims, top, None)
     seen = []
-    judge = lambda it, objective, feasible: seen.append((objective, feasible)) or True  # noqa: E731
+    judge = lambda it, objective, feasible, gap: seen.append((objective, feasible, gap)) or True  # noqa: E731
     nlp, lbg, ubg, rows, watch = solver.build({k: v for k, v in selection.items() if v}, judge=judge)
     x0 = np.r_[design[:2], 2.0 * top]  # physical units; gamma twice the sampled peak
     result = solver.solve(nlp, lbg, ubg, x0)
     assert result["status"] == "User_Requested_Stop" and len(seen) == 1
-    objective, feasible = seen[0]
-    assert feasible and objective == pytest.approx(top, rel=1e-6)
+    objective, feasible, gap = seen[0]
+    assert feasible and objective == pytest.approx(top, rel=1e-6) and math.isfinite(gap) and gap >= 0
 
 
 def test_sag_multiplier_is_the_price_of_the_bound():

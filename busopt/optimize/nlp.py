@@ -29,8 +29,18 @@ def widen(idx: np.ndarray, n: int) -> set:
     return out
 
 
+def complementarity(value, lo, hi, lam) -> float:
+    """Sum over rows (or variables) of ``|multiplier|`` times the distance of ``value`` to the bound
+    the multiplier pushes against (IPOPT's sign convention: positive for the upper bound). IPOPT
+    drives it to zero as it converges; infinite bounds carry no multiplier and count zero."""
+    dist = np.where(lam > 0, hi - value, value - lo)
+    dist = np.where(np.isfinite(dist), np.maximum(dist, 0.0), 0.0)
+    return float(np.sum(np.abs(lam) * dist))
+
+
 class IterationWatch(ca.Callback):
-    """IPOPT's iteration callback: asks ``judge(iteration, f, g)`` whether to stop the solve.
+    """IPOPT's iteration callback: asks ``judge(iteration, f, g, x, lam_x, lam_g)`` whether to
+    stop the solve.
 
     ``iteration`` counts from 1 (IPOPT's iteration 0 is the start). A true answer ends the solve
     with IPOPT status ``User_Requested_Stop``.
@@ -65,7 +75,8 @@ class IterationWatch(ca.Callback):
 
     def eval(self, arg):
         self.iteration += 1
-        stop = self.judge(self.iteration, float(arg[1]), np.asarray(arg[2]).ravel())
+        stop = self.judge(self.iteration, float(arg[1]), np.asarray(arg[2]).ravel(), np.asarray(arg[0]).ravel(),
+                          np.asarray(arg[3]).ravel(), np.asarray(arg[4]).ravel())
         return [1.0 if stop else 0.0]
 
 
@@ -82,6 +93,12 @@ class Solver:
             "print_time": False,
             "ipopt.sb": "yes",
             "ipopt.hessian_approximation": "limited-memory",
+            # A constant initial L-BFGS Hessian 0.1 I (scaled variables) instead of IPOPT's s'y/s's:
+            # on the paper's bus at 6 m/s 36 instead of 45 iterations over the 3 converging starts,
+            # and on the study's four box problems 9-25 % fewer (one that ran out of iterations
+            # converged), every optimum the same; 0.03 and 0.3 gave the same within a few iterations.
+            "ipopt.limited_memory_initialization": "constant",
+            "ipopt.limited_memory_init_val": 0.1,
             "ipopt.mu_strategy": "adaptive",
             "ipopt.tol": s.tol,
             "ipopt.max_iter": s.max_iter,
@@ -101,11 +118,13 @@ class Solver:
     def build(self, selection: dict, max_iter: int | None = None, judge=None):
         """An nlpsol over ``selection`` {series index: sample indices}.
 
-        ``judge(iteration, objective, feasible) -> bool``, if given, is asked after every IPOPT
-        iteration whether to stop (:class:`IterationWatch`): ``objective`` is the largest selected
-        objective sample at the iterate (the epigraph variable less the smallest slack of its rows;
-        the variable itself can sit well above it), ``feasible`` whether every row is within 1e-6
-        of its bounds. Returns the solver, ``lbg``, ``ubg``, the row map and the watch (keep it
+        ``judge(iteration, objective, feasible, gap) -> bool``, if given, is asked after every
+        IPOPT iteration whether to stop (:class:`IterationWatch`): ``objective`` is the largest
+        selected objective sample at the iterate (the epigraph variable less the smallest slack of
+        its rows; the variable itself can sit well above it), ``feasible`` whether every row is
+        within 1e-6 of its bounds, ``gap`` the complementarity (every multiplier times the distance
+        of its row or variable to the bound it pushes against), which IPOPT drives to zero as it
+        converges. Returns the solver, ``lbg``, ``ubg``, the row map and the watch (keep it
         referenced while the solver runs).
         """
         p = self.p
@@ -225,10 +244,13 @@ class Solver:
                 pos += n
             index, sign = np.array(index, int), np.array(sign)
 
-            def ask(iteration, f, gv):
+            lbx, ubx = self.bounds()
+
+            def ask(iteration, f, gv, xv, lam_x, lam_g):
                 objective = f - float(np.min(sign * gv[index])) if index.size else f
                 feasible = bool(np.all(gv >= lbg - 1e-6) and np.all(gv <= ubg + 1e-6))
-                return judge(iteration, objective, feasible)
+                gap = complementarity(gv, lbg, ubg, lam_g) + complementarity(xv, lbx, ubx, lam_x)
+                return judge(iteration, objective, feasible, gap)
 
             watch = IterationWatch(x.shape[0], lbg.size, ask)
             options["iteration_callback"] = watch

@@ -27,10 +27,11 @@ TABLE6_PAIRS = (
     ("paper high ratio 100/150 kN/m", 100_000.0, 150_000.0),
 )
 _MAX_ROUNDS = 12
-#: A start is abandoned when, from IPOPT iteration ABANDON_AFTER on, its feasible iterate is still
-#: more than ABANDON_MARGIN above a converged start's objective (:meth:`Run.losing`).
-ABANDON_AFTER = 6
-ABANDON_MARGIN = 0.05
+#: A start is abandoned when its feasible iterate is more than ABANDON_MARGIN above a converged
+#: start's objective and it is either converging there (complementarity below ABANDON_GAP of that
+#: objective) or stalled (complementarity not below half its largest value of the ABANDON_WINDOW
+#: iterations before): :meth:`Run.losing`.
+ABANDON_MARGIN, ABANDON_GAP, ABANDON_WINDOW = 0.05, 0.05, 8
 #: max-speed-limit scan: speeds per batch of the ascending first-band search.
 SPEED_BLOCK = 8
 
@@ -238,13 +239,14 @@ class Run:
         iterations, rounds, status = 0, 0, "not started"
         x = np.r_[free, top]
         res, violated, abandoned = None, True, None
+        gaps = []  # the complementarity at every IPOPT iteration, over the rounds (:meth:`losing`)
         while rounds < _MAX_ROUNDS:
             rounds += 1
             budget = self.s.max_iter - iterations
             if budget <= 0:
                 status = "Maximum_Iterations_Exceeded"
                 break
-            judge = functools.partial(self.losing, done=iterations)
+            judge = functools.partial(self.losing, gaps=gaps)
             with self.build_lock:  # CasADi objects are built one at a time; they run in parallel
                 nlp, lbg, ubg, rows, _watch = solver.build({k: v for k, v in selection.items() if v}, budget, judge)
             res = solver.solve(nlp, lbg, ubg, x)
@@ -276,22 +278,31 @@ class Run:
             "rows": rows, "x_scaled": x / solver.scales, "sample_rows": n_rows,
         }
 
-    def losing(self, iteration: int, objective: float, feasible: bool, done: int = 0) -> bool:
+    def losing(self, iteration: int, objective: float, feasible: bool, gap: float, gaps: list) -> bool:
         """Whether a start should be abandoned at this IPOPT iteration (``peak`` and ``comfort``).
 
-        From IPOPT iteration ``ABANDON_AFTER`` on (``done`` iterations in earlier rounds;
-        ``iteration`` 1 is IPOPT's iteration 0), a start whose iterate is feasible and whose
-        objective (the largest selected sample there) is still more than ``ABANDON_MARGIN`` above
-        the final objective of a start that has already converged is not expected to win. Measured
-        on the paper's bus at 6 m/s (7 starts from the scan minima): from iteration 6 on, every
-        start that converged stayed within 1 % of its final objective (at iteration 5 one was still
-        5.4 % above it), and the starts that ended worst were 12-24 % above the best at iteration
-        6. Which starts have finished depends on timing, so a start is abandoned only when it is
-        clearly losing to a finished one.
+        A start whose iterate is feasible and whose objective (the largest selected sample there)
+        is more than ``ABANDON_MARGIN`` above the final objective of a start that has already
+        converged is abandoned when it is converging to that worse point (its complementarity
+        ``gap`` is below ``ABANDON_GAP`` of the finished objective) or stalled (``gap`` is not below
+        half its largest value over the ``ABANDON_WINDOW`` iterations before; ``gaps`` holds the
+        start's gaps over its rounds, this one appended here).
+
+        The objective alone is no guide early on: with free damping (city bus, 4 and 8 m/s) the
+        eventual winner was 13 % above its final value from IPOPT iteration 5 to 9, so abandoning at
+        5 % from iteration 6 (the rule of session 2) could drop it. Measured over 19 starts of four
+        problems (paper bus at 6 m/s and on the default 4 speeds, city bus at 6 m/s, city bus with
+        free damping): wherever a start that ended within 5 % of the best was more than 5 % above
+        it, its gap was at least 31 % of the best and below half its largest of the 8 iterations
+        before (it rises in the first iterations, from IPOPT's start multipliers); the worse
+        starts reached gaps of 0.2-6 % while still 11-37 % above, or stalled with gaps of 30 % and
+        87 % for 20-40 iterations (one crawling along a stiffness bound, never converging).
         """
-        if done + iteration - 1 < ABANDON_AFTER or not math.isfinite(self.best_finished):
+        gaps.append(gap)
+        if not (feasible and math.isfinite(self.best_finished) and objective > self.best_finished * (1 + ABANDON_MARGIN)):
             return False
-        return feasible and objective > self.best_finished * (1 + ABANDON_MARGIN)
+        stalled = len(gaps) > ABANDON_WINDOW and gap > 0.5 * max(gaps[-1 - ABANDON_WINDOW:-1])
+        return gap < ABANDON_GAP * self.best_finished or stalled
 
     def run_starts(self, starts: list) -> list[dict]:
         """Every start, ``THREADS`` at a time (CasADi releases the GIL while IPOPT and CVODES run)."""
