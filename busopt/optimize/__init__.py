@@ -43,8 +43,8 @@ Method
    the phase integrators, via the crossing functions) and a limited-memory Hessian; variables are
    scaled (k in 1e5 N/m, c in 1e4 N s/m).
 3. *Exchange of sample rows*: the epigraph and the comfort/travel rows are imposed at the samples
-   near the local maxima of each output (within half of the current peak or bound, two samples
-   either side), not at all of them, and scenarios without any such sample are not simulated by the
+   near the local maxima of each output (from 0.6 of the current peak or bound, two samples either
+   side), not at all of them, and scenarios without any such sample are not simulated by the
    NLP. After each solve every sample of every scenario is checked; samples that exceed the
    optimum's bounds join the NLP and it is solved again from there. A point that solves the reduced
    problem and satisfies every sample solves the full one. The NLP (not the integrators) is rebuilt

@@ -84,8 +84,7 @@ class LimitSearch:
     """The trust-region search of one run (shared by its starts; holds no per-start state)."""
 
     def __init__(self, run):
-        self.run, self.p = run, run.p
-        p = self.p
+        self.p = p = run.p
         self.names = p.design_names
         self.lo = np.array([p.box[n][0] for n in self.names], float)
         self.hi = np.array([p.box[n][1] for n in self.names], float)

@@ -102,14 +102,16 @@ class Run:
     # -- max-speed-limit helpers -------------------------------------------------------------------
     def speed_ratios(self, designs, speeds) -> np.ndarray:
         """Worst ratio value/bound of comfort and travel over roads and load cases, per design and
-        speed, ``(design, speed)`` (refined peaks, scan accuracy)."""
+        speed, ``(design, speed)`` (refined peaks, at the speed scan's accuracy and output grid,
+        :meth:`busopt.speed_limit.Crossing.scan_version`)."""
         p = self.p
         n = designs.shape[0]
         ratio = np.zeros((n, speeds.size))
         checks = [("seat" if p.metric == "peak" else "metric", x, p.comfort_limit) for x in p.binding_seats]
         if self.s.travel_max is not None:
             checks += [("deflection", axle, self.s.travel_max) for axle in ("front", "rear")]
-        for crossing in p.crossings_at["scan"]:
+        for road in p.crossings:
+            crossing = road.scan_version(p.metric)
             for load in range(len(p.load_vectors)):
                 B = np.stack([p.bus_vector(d, load) for d in designs for _ in speeds], axis=1)
                 V = np.tile(speeds, n)
@@ -124,21 +126,22 @@ class Run:
                     ratio = np.maximum(ratio, peak / bound)
         return ratio
 
-    def approximate_limits(self, designs) -> tuple[np.ndarray, np.ndarray, int]:
+    def approximate_limits(self, designs, report: bool = False) -> tuple[np.ndarray, np.ndarray, int]:
         """Approximate recommended limit [m/s] per design, the violation at ``v_min`` and the
         crossings simulated.
 
         Only the first band matters: the speeds of the speed-limit scan (``scan_step`` from
-        ``v_min``) are taken in ascending blocks of ``SPEED_BLOCK``, each design until its first
-        speed where comfort or travel (:meth:`speed_ratios`) is exceeded; the limit is interpolated
-        linearly between that speed and the one before (``v_min`` where it is exceeded already).
+        ``v_min``) are taken in ascending blocks (``v_min`` alone, then ``SPEED_BLOCK`` at a time),
+        each design until its first speed where comfort or travel (:meth:`speed_ratios`) is
+        exceeded; the limit is interpolated linearly between that speed and the one before
+        (``v_min`` where it is exceeded already). ``report``: a progress line per block.
         """
         speeds = self.s.speed_limit.scan_speeds
         n = designs.shape[0]
         limits, v0_violation, last = np.full(n, speeds[-1]), np.zeros(n), np.zeros(n)
         alive, crossings = np.arange(n), 0
-        for first in range(0, speeds.size, SPEED_BLOCK):
-            block = speeds[first:first + SPEED_BLOCK]
+        for first in [0, *range(1, speeds.size, SPEED_BLOCK)]:
+            block = speeds[first:first + SPEED_BLOCK] if first else speeds[:1]
             ratio = self.speed_ratios(designs[alive], block)
             crossings += ratio.size * len(self.p.load_vectors) * len(self.p.crossings)
             if first == 0:
@@ -155,6 +158,9 @@ class Run:
                     limits[alive[row]] = block[j] - (block[j] - speeds[first + j - 1]) * f1 / (f1 - f0)
             last[alive] = ratio[:, -1]
             alive = alive[~hit]
+            if report:
+                self.progress(f"optimize: scan: {n - alive.size} of {n} designs limited by {block[-1]:.2f} m/s "
+                              f"({crossings} crossings, {time.perf_counter() - self.started:.1f} s)")
             if not alive.size:
                 break
         return limits, v0_violation, crossings
@@ -181,7 +187,7 @@ class Run:
         free, axes = _grid(p)
         designs = np.array([p.full_design(v) for v in free])
         if p.max_speed:
-            limits, v0_violation, n_sims = self.approximate_limits(designs)
+            limits, v0_violation, n_sims = self.approximate_limits(designs, report=True)
             viol = np.concatenate([p.static_violation(designs), np.maximum(v0_violation, 0)[:, None]], axis=1)
             objective = limits
         else:
