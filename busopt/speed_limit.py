@@ -12,9 +12,9 @@ Method
 1. Batch scan: ``C`` on a uniform grid of step ``scan_step`` over ``[v_min, v_max]``, every speed in
    one thread-mapped call of the cached crossing function (speed is an ordinary parameter of the
    phase integrators, so one compiled function serves every speed). The scan only has to tell on
-   which side of the threshold each speed lies: it runs at reltol 1e-5 on a coarser output grid
-   (:data:`SPEED_SCAN_RELTOL`), and the
-   speeds within 1 % of the threshold are evaluated again at the run's tolerances.
+   which side of the threshold each speed lies: it runs at looser tolerances on a coarser output
+   grid (:data:`SPEED_SCAN_RELTOL`), and the speeds within 1 % of the threshold are evaluated again
+   at the run's tolerances.
 2. Root finding on every sign change of ``C(v) - limit`` between neighbouring scan speeds, by a
    bracketing method (Illinois regula falsi, with a bisection step whenever two steps did not halve
    the bracket), all brackets advanced together in one mapped call per step, until each bracket is

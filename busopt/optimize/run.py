@@ -262,8 +262,9 @@ class Run:
             design = p.full_design(x[:-1])
             sims = p.simulate_designs(design[None, :], accuracy="nlp")
             if status == "User_Requested_Stop":  # abandoned by :meth:`losing`
+                why = "converging there" if gaps[-1] < ABANDON_GAP * self.best_finished else "stalled"
                 abandoned = (f"abandoned after {iterations} iterations at objective {self.objective_top(sims):.4g}, "
-                             f"more than {ABANDON_MARGIN:.0%} above a finished start's {self.best_finished:.4g}")
+                             f"more than {ABANDON_MARGIN:.0%} above a finished start's {self.best_finished:.4g} and {why}")
                 break
             selection, violated = self.select(sims, x[-1], selection)
             x = np.r_[x[:-1], max(x[-1], self.objective_top(sims))]
@@ -292,7 +293,8 @@ class Run:
         converged is abandoned when it is converging to that worse point (its complementarity
         ``gap`` is below ``ABANDON_GAP`` of the finished objective) or stalled (``gap`` is not below
         half its largest value over the ``ABANDON_WINDOW`` iterations before; ``gaps`` holds the
-        start's gaps over its rounds, this one appended here).
+        start's gaps over its rounds, this one appended here). ``iteration`` is IPOPT's count of
+        the current round, unused.
 
         The objective alone is no guide early on: with free damping (city bus, 4 and 8 m/s) the
         eventual winner was 13 % above its final value from IPOPT iteration 5 to 9, so abandoning at
