@@ -12,7 +12,8 @@ suspension travel <= 0.08 m (busopt's defaults).
 ``busopt``
     ``run_optimize(cfg, OptimizeSettings(speeds=(6.0,)))``, default settings (13 x 13 scan at
     reltol 1e-6; IPOPT from the 5 best scan minima, two starts at a time, a start abandoned when it
-    is still 5 % above a finished one from iteration 6 on; CVODES at reltol 1e-8 inside the NLP).
+    is 5 % above a finished one and converging there or stalled; CVODES at reltol 1e-8 inside the
+    NLP).
     Timed cold (first call: builds the integrators and the NLP) and warm (median of repeats); the
     result includes the comparisons (4 more designs, simulated at reltol 1e-10) and the figure data.
 ``busopt fast``

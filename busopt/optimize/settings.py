@@ -116,6 +116,8 @@ class OptimizeSettings:
         IPOPT starts from the best local minima of the scan (default 5). On the paper's bus at
         6 m/s the global optimum came from the 3rd or 4th best grid minimum (the landscape is
         rough: local minima 0.625, 0.630, 0.634 m/s^2 in different corners of the plane).
+        ``max-speed-limit``: trust-region searches (:mod:`busopt.optimize.limit_search`) from the
+        best designs of its scan.
     start_from_bus : bool
         Also start IPOPT from the config's bus, clipped into the scan box (the bounds and what the
         sag limits allow) (default false: the scan covers the box; the paper's bus clipped lands
