@@ -3,6 +3,7 @@ numeric evaluation for batches of designs (no NLP here)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -14,7 +15,7 @@ from ..config import DEFAULT_SEATS
 from ..loads import GRAVITY
 from ..models.common import parameter_vector
 from ..simulate import hermite_peak, seat_name
-from ..speed_limit import SCAN_RELTOL, Crossing, road_names
+from ..speed_limit import SCAN_RELTOL, SPEED_SCAN_MIN_SAMPLES, SPEED_SCAN_SPACING, Crossing, road_names
 from .settings import OptimizeSettings
 
 #: The design variables a run may free, in the order of a design 4-vector.
@@ -158,11 +159,15 @@ class Problem:
 
         # Crossings (one per road) and scenarios per road: (speed or fraction, load index).
         self.road_names = road_names(cfg.routes)
-        # The same roads at each accuracy (same sample grid): the seeding scans only rank designs
-        # and the NLP only has to find the optimum; what is reported is simulated at the run's own.
+        # The same roads at each accuracy: the seeding scan only ranks designs (looser tolerances,
+        # and the speed scan's coarser output grid: its refined peaks need no run-grid samples) and
+        # the NLP only has to find the optimum (the run's grid: its rows are samples of it); what
+        # is reported is simulated at the run's own.
         self.crossings_at = {}
-        accuracies = {"run": cfg.options, "nlp": cfg.options.loosened(settings.nlp_reltol),
-                      "scan": cfg.options.loosened(SCAN_RELTOL)}
+        scan = dataclasses.replace(cfg.options.loosened(SCAN_RELTOL),
+                                   sample_spacing=max(cfg.options.sample_spacing, SPEED_SCAN_SPACING),
+                                   min_samples=min(cfg.options.min_samples, SPEED_SCAN_MIN_SAMPLES))
+        accuracies = {"run": cfg.options, "nlp": cfg.options.loosened(settings.nlp_reltol), "scan": scan}
         for accuracy, options in accuracies.items():
             same = next((c for c in self.crossings_at.values() if c[0].options == options), None)
             self.crossings_at[accuracy] = same or [
@@ -304,14 +309,16 @@ class Problem:
         """Seats whose ISO metric (``weighted_rms``/``vdv``) some series needs, in a fixed order."""
         return tuple(sorted({ser.quantity[1] for ser in self.series if ser.quantity[0] == "metric"}))
 
-    def series_values(self, sims, k: int, refined: bool) -> tuple[np.ndarray, np.ndarray]:
-        """Sampled values ``(design, sample)`` of series ``k`` and its refined peak per design."""
+    def series_values(self, sims, k: int, refined: bool, accuracy: str = "run") -> tuple[np.ndarray, np.ndarray]:
+        """Sampled values ``(design, sample)`` of series ``k`` and its refined peak per design, from
+        ``sims`` simulated at ``accuracy`` (the scan has its own output grid; "run" and "nlp" share
+        the run's)."""
         ser = self.series[k]
         Y, V, M = sims[ser.route]
         if ser.quantity[0] == "metric":  # a whole-crossing metric: one value per crossing
             f = M[self.metric_seats.index(ser.quantity[1]), :, ser.scenario][:, None]
             return f, f[:, 0].copy()
-        crossing = self.crossings[ser.route]
+        crossing = self.crossings_at[accuracy][ser.route]
         Yj = Y[:, :, ser.scenario, :]
         if ser.quantity[0] == "seat":
             f, df = crossing.seat_motion(Yj, ser.quantity[1])
@@ -331,10 +338,11 @@ class Problem:
         return {"sag": sag, "frequency": freq}
 
     def assess(self, designs, v_lims=None, sims=None, accuracy: str = "run") -> dict:
-        """Refined objective and every constraint's value for a batch of designs (no NLP)."""
+        """Refined objective and every constraint's value for a batch of designs (no NLP); ``sims``,
+        if given, simulated at ``accuracy``."""
         designs = np.atleast_2d(np.asarray(designs, float))
         sims = sims if sims is not None else self.simulate_designs(designs, v_lims, accuracy)
-        peaks = np.stack([self.series_values(sims, k, refined=True)[1] for k in range(len(self.series))], axis=1) \
+        peaks = np.stack([self.series_values(sims, k, True, accuracy)[1] for k in range(len(self.series))], axis=1) \
             if self.series else np.zeros((designs.shape[0], 0))
         static = self.static_values(designs)
         values = np.zeros((designs.shape[0], len(self.entries)))
