@@ -66,6 +66,9 @@ KMH = 3.6  # km/h per m/s
 THREADS = max(1, min(os.cpu_count() or 1, 8))
 #: Largest number of crossings evaluated in one mapped call (bounds the memory of a batch).
 CHUNK = 128
+#: CasADi objects are built one at a time (construction is not thread-safe; evaluation is, and
+#: releases the GIL): every builder reachable from the optimiser's worker threads holds this lock.
+BUILD_LOCK = threading.RLock()
 METRICS = ("peak", "weighted_rms", "vdv")
 #: reltol of the optimiser's design scans (abstol 1e-2 of it), which only rank designs.
 SCAN_RELTOL = 1e-6
@@ -250,14 +253,24 @@ class _Batch:
 
 
 @functools.lru_cache(maxsize=128)
-def _batch(function, rows: tuple, n: int) -> _Batch:
+def _new_batch(function, rows: tuple, n: int) -> _Batch:
     return _Batch(function, rows, n)
 
 
+def _batch(function, rows: tuple, n: int) -> _Batch:
+    with BUILD_LOCK:
+        return _new_batch(function, rows, n)
+
+
 @functools.lru_cache(maxsize=64)
-def _comfort_batch(model: str, structure: tuple, key: tuple, seats: tuple, n: int):
+def _new_comfort_batch(model: str, structure: tuple, key: tuple, seats: tuple, n: int):
     fn = crossing_comfort_function(model, structure, key, seats)
     return fn if n == 1 else fn.map(n, "thread", min(THREADS, n))
+
+
+def _comfort_batch(model: str, structure: tuple, key: tuple, seats: tuple, n: int):
+    with BUILD_LOCK:
+        return _new_comfort_batch(model, structure, key, seats, n)
 
 
 class Crossing:
@@ -329,6 +342,10 @@ class Crossing:
         if looser) and a coarser output grid (a scan's samples are its own; nothing maps them to
         the run's)."""
         reltol = SPEED_SCAN_RELTOL[metric]
+        with BUILD_LOCK:
+            return self._scan_version(reltol)
+
+    def _scan_version(self, reltol: float) -> "Crossing":
         if reltol not in self._scan:
             options = dataclasses.replace(
                 self.options.loosened(reltol),

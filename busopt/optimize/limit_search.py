@@ -40,7 +40,7 @@ import casadi as ca
 import numpy as np
 
 from ..simulate import hermite_peak
-from ..speed_limit import comfort_bands
+from ..speed_limit import BUILD_LOCK, comfort_bands
 from .problem import DESIGN, frequencies
 
 #: Humps of the criterion below the limit that reach this fraction of the threshold are modelled.
@@ -245,8 +245,9 @@ class LimitSearch:
         e = ca.vertcat(*slacks) if slacks else ca.SX(0, 1)
         x = ca.vertcat(s, t, e)
         f = -t + PENALTY * ca.sum1(e) if slacks else -t
-        solver = ca.nlpsol("busopt_limit_step", "ipopt", {"x": x, "f": f, "g": ca.vertcat(*g)},
-                           {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "error_on_fail": False})
+        with BUILD_LOCK:  # the starts run in threads
+            solver = ca.nlpsol("busopt_limit_step", "ipopt", {"x": x, "f": f, "g": ca.vertcat(*g)},
+                               {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "error_on_fail": False})
         z = point.free / scale
         lbx = np.r_[np.maximum(self.lo / scale - z, -radius), -np.inf, np.zeros(len(slacks))]
         ubx = np.r_[np.minimum(self.hi / scale - z, radius), self.p.v_range[1], np.full(len(slacks), np.inf)]

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..speed_limit import KMH, THREADS, comfort_bands
+from ..speed_limit import BUILD_LOCK, KMH, THREADS, comfort_bands
 from ..simulate import hermite_peak, seat_name
 from .limit_search import LimitSearch
 from .nlp import CANDIDATE_FRACTION, IPOPT_OK, Solver, widen
@@ -95,7 +95,7 @@ class Run:
         self.progress = progress
         self.solver = None if self.p.max_speed else Solver(self.p)
         self.started = time.perf_counter()
-        self.build_lock, self.best_lock = threading.Lock(), threading.Lock()
+        self.build_lock, self.best_lock = BUILD_LOCK, threading.Lock()
         self.best_finished = math.inf  # the best final objective of a converged start so far
         self.limit_search = LimitSearch(self) if self.p.max_speed else None
 
