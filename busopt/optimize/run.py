@@ -447,7 +447,11 @@ class Run:
             v = best_report["objective"] or p.v_range[0]
             limits = best_report["speed_limits"]
             r = min(range(len(p.crossings)), key=lambda i: (limits[p.road_names[i]] or 0.0))
-            load, seat = 0, max(p.comfort_seats)
+            # The seat and load case whose comfort sets the limit on that road.
+            peaks = p.assess(best_design[None, :], v_lims=np.array([v]))["peaks"][0]
+            k = max((k for k, ser in enumerate(p.series) if ser.kind == "comfort" and ser.route == r),
+                    key=lambda k: peaks[k])
+            seat, load = p.series[k].quantity[1], p.scenarios(r)[p.series[k].scenario][1]
             speed = v
         else:
             assessed = p.assess(best_design[None, :])
