@@ -83,6 +83,13 @@ SPEED_SCAN_RELTOL = {"peak": 1e-5, "weighted_rms": 1e-6, "vdv": 1e-6}
 SPEED_SCAN_SPACING, SPEED_SCAN_MIN_SAMPLES = 0.2, 11
 
 
+def scan_options(options, reltol: float):
+    """``options`` for a scan: ``reltol`` (or looser, :meth:`SolverOptions.loosened`) and the scans'
+    coarser output grid (:data:`SPEED_SCAN_SPACING`, :data:`SPEED_SCAN_MIN_SAMPLES`)."""
+    return dataclasses.replace(options.loosened(reltol), sample_spacing=max(options.sample_spacing, SPEED_SCAN_SPACING),
+                               min_samples=min(options.min_samples, SPEED_SCAN_MIN_SAMPLES))
+
+
 def thread_order(n: int) -> np.ndarray:
     """The column order that balances a ``map(n, "thread", THREADS)`` call.
 
@@ -347,10 +354,7 @@ class Crossing:
 
     def _scan_version(self, reltol: float) -> "Crossing":
         if reltol not in self._scan:
-            options = dataclasses.replace(
-                self.options.loosened(reltol),
-                sample_spacing=max(self.options.sample_spacing, SPEED_SCAN_SPACING),
-                min_samples=min(self.options.min_samples, SPEED_SCAN_MIN_SAMPLES))
+            options = scan_options(self.options, reltol)
             self._scan[reltol] = self if options == self.options else Crossing(
                 self.route, self.wheelbase, self.tail, self.model, options, self.name)
         return self._scan[reltol]

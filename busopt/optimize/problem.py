@@ -3,7 +3,6 @@ numeric evaluation for batches of designs (no NLP here)."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -15,7 +14,7 @@ from ..config import DEFAULT_SEATS
 from ..loads import GRAVITY
 from ..models.common import parameter_vector
 from ..simulate import hermite_peak, seat_name
-from ..speed_limit import SCAN_RELTOL, SPEED_SCAN_MIN_SAMPLES, SPEED_SCAN_SPACING, Crossing, road_names
+from ..speed_limit import SCAN_RELTOL, Crossing, road_names, scan_options
 from .settings import OptimizeSettings
 
 #: The design variables a run may free, in the order of a design 4-vector.
@@ -164,10 +163,8 @@ class Problem:
         # the NLP only has to find the optimum (the run's grid: its rows are samples of it); what
         # is reported is simulated at the run's own.
         self.crossings_at = {}
-        scan = dataclasses.replace(cfg.options.loosened(SCAN_RELTOL),
-                                   sample_spacing=max(cfg.options.sample_spacing, SPEED_SCAN_SPACING),
-                                   min_samples=min(cfg.options.min_samples, SPEED_SCAN_MIN_SAMPLES))
-        accuracies = {"run": cfg.options, "nlp": cfg.options.loosened(settings.nlp_reltol), "scan": scan}
+        accuracies = {"run": cfg.options, "nlp": cfg.options.loosened(settings.nlp_reltol),
+                      "scan": scan_options(cfg.options, SCAN_RELTOL)}
         for accuracy, options in accuracies.items():
             same = next((c for c in self.crossings_at.values() if c[0].options == options), None)
             self.crossings_at[accuracy] = same or [
@@ -344,20 +341,14 @@ class Problem:
         sims = sims if sims is not None else self.simulate_designs(designs, v_lims, accuracy)
         peaks = np.stack([self.series_values(sims, k, True, accuracy)[1] for k in range(len(self.series))], axis=1) \
             if self.series else np.zeros((designs.shape[0], 0))
-        static = self.static_values(designs)
         values = np.zeros((designs.shape[0], len(self.entries)))
+        self._static_entries(designs, values)
         objective_series = [k for k, s in enumerate(self.series) if s.kind == "objective"]
         for e, entry in enumerate(self.entries):
             if entry.kind == "comfort-objective":
                 values[:, e] = peaks[:, objective_series].max(axis=1)
             elif entry.kind in ("comfort", "travel"):
                 values[:, e] = peaks[:, self.series_index[entry.series]]
-            elif entry.kind == "sag":
-                values[:, e] = static["sag"][:, entry.load, entry.index]
-            elif entry.kind == "frequency":
-                values[:, e] = static["frequency"][:, entry.load, entry.index]
-            elif entry.kind == "bound":
-                values[:, e] = designs[:, DESIGN.index(self.design_names[entry.index])]
             elif entry.kind == "bound-v":
                 values[:, e] = v_lims if v_lims is not None else np.nan
         objective = peaks[:, objective_series].max(axis=1) if objective_series else np.full(designs.shape[0], np.nan)
@@ -366,20 +357,24 @@ class Problem:
     def static_violation(self, designs) -> np.ndarray:
         """Relative violation of the sag, frequency and bound entries only (no simulation)."""
         designs = np.atleast_2d(np.asarray(designs, float))
-        static = self.static_values(designs)
         values = np.zeros((designs.shape[0], len(self.entries)))
-        keep = []
+        keep = self._static_entries(designs, values)
+        return self.violation(values)[:, keep]
+
+    def _static_entries(self, designs, values) -> list[int]:
+        """Write the sag, frequency and bound entries of ``designs`` into ``values`` (design,
+        entry); return their entry indices."""
+        static = self.static_values(designs)
+        filled = []
         for e, entry in enumerate(self.entries):
-            if entry.kind == "sag":
-                values[:, e] = static["sag"][:, entry.load, entry.index]
-            elif entry.kind == "frequency":
-                values[:, e] = static["frequency"][:, entry.load, entry.index]
+            if entry.kind in ("sag", "frequency"):
+                values[:, e] = static[entry.kind][:, entry.load, entry.index]
             elif entry.kind == "bound":
                 values[:, e] = designs[:, DESIGN.index(self.design_names[entry.index])]
             else:
                 continue
-            keep.append(e)
-        return self.violation(values)[:, keep]
+            filled.append(e)
+        return filled
 
     def violation(self, values) -> np.ndarray:
         """Relative violation of every entry (positive = violated), ``(design, entry)``."""
