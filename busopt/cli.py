@@ -27,6 +27,15 @@ def _progress(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
+def _print_warnings(warnings) -> None:
+    """One stderr line per range warning (JSON-ready dicts), each distinct message once.
+
+    The road's warnings hold at every speed and come with every run; printing them once is enough.
+    """
+    for message in dict.fromkeys(w["message"] for w in warnings):
+        print(f"busopt: warning: {message}", file=sys.stderr, flush=True)
+
+
 def _bus_dict(bus) -> dict:
     return dataclasses.asdict(bus)
 
@@ -80,13 +89,15 @@ def cmd_simulate(args) -> int:
             "bus": _bus_dict(cfg.bus),
             "road": list(cfg.route.names),
             "tail": cfg.tail,
-            "runs": [{"speed": r.speed, "points": r.summary(cfg.criterion)} for r in results],
+            "runs": [{"speed": r.speed, "points": r.summary(cfg.criterion),
+                      "warnings": [w.to_dict() for w in r.warnings]} for r in results],
         }
         write_json(staging / "summary.json", summary)
         for r in results:
             r.to_csv(staging / f"timeseries_v{_speed_tag(r.speed)}.csv")
         plot_crossings(results, staging)
     _progress(f"wrote {out}")
+    _print_warnings([w for run in summary["runs"] for w in run["warnings"]])
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -139,6 +150,7 @@ def cmd_comfort(args) -> int:
         lambda: run_comfort(cfg.bus, cfg.route, cfg.speeds, cfg.seats, cfg.model, cfg.tail, cfg.options,
                             cfg.criterion, progress=_progress),
         write_comfort_outputs)
+    _print_warnings([w for run in report["runs"] for w in run["warnings"]])
     if args.json:
         print(json.dumps(report, indent=2))
     else:
@@ -176,6 +188,7 @@ def cmd_speed_limit(args) -> int:
     settings = SpeedLimitSettings.from_table(cfg.extra.get("speed_limit", {}))
     out, result = _write_outputs(args, "speed-limit", lambda: run_speed_limit(cfg, settings, progress=_progress),
                                  write_speed_limit_outputs)
+    _print_warnings([w for road in result["roads"] for w in road["warnings"]])
     if args.json:
         print(json.dumps(result, indent=2))
     else:

@@ -588,7 +588,8 @@ def run_comfort(
         ranking = _rank({n: per_seat[n]["all"][criterion.field] for n in names}, per_seat, criterion)
         profile = _profile(res, xs_map)
         seat_map.append({"speed": float(v), **{k: [_finite(a) for a in profile[k]] for k in _MAP_KEYS}})
-        runs.append({"speed": float(v), "windows": windows, "seats": per_seat, "ranking": ranking})
+        runs.append({"speed": float(v), "windows": windows, "seats": per_seat, "ranking": ranking,
+                     "warnings": [w.to_dict() for w in res.warnings]})
         if progress is not None:
             progress(f"comfort v = {v:g} m/s ({i}/{len(speeds)}) in {time.perf_counter() - start:.3f} s")
 

@@ -17,6 +17,7 @@ from .comfort import ComfortCriterion
 from .models import MODELS
 from .road import Bump, CosineSection, Hump, Profile, Route, Table
 from .simulate import SolverOptions
+from .validity import check_speed
 
 __all__ = ["ConfigError", "RunConfig", "load_config", "parse_route", "DEFAULT_ROAD"]
 
@@ -196,6 +197,7 @@ def load_config(path=None, *, extra_sections: tuple = ()) -> RunConfig:
     for v in speeds:
         if v <= 0:
             raise ConfigError(f"run.speeds contains {v:g} m/s; every speed must be > 0")
+        check_speed(v, "run.speeds")
     tail = _number("run", "tail", run.pop("tail", 20.0), "m")
     if tail < 0:
         raise ConfigError(f"run.tail = {tail:g} m must be >= 0")

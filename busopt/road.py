@@ -35,6 +35,7 @@ __all__ = [
     "Profile",
     "Route",
     "FLAT",
+    "as_route",
 ]
 
 
@@ -373,3 +374,23 @@ class Route:
             if inside.any():
                 y[inside] = seg.height(x[inside])
         return y
+
+
+def as_route(road) -> Route:
+    """``road`` as a :class:`Route`: a route as it is, a single feature (``Hump(...)``, ...) at 0.
+
+    Raises
+    ------
+    ParameterError
+        For anything else, naming what was given and what is allowed.
+    """
+    if isinstance(road, Route):
+        return road
+    if callable(getattr(road, "segments", None)) and hasattr(road, "length") and not isinstance(road, type):
+        return Route.single(road)
+    kinds = "CosineSection, Bump, Hump, Table, Profile"
+    given = repr(road) if len(repr(road)) <= 60 else f"<{type(road).__name__}>"
+    raise ParameterError(
+        f"route = {given} is neither a busopt.road.Route nor a road feature ({kinds}); "
+        "place features with Route(((position, feature), ...))"
+    )

@@ -42,7 +42,8 @@ import numpy as np
 from .bus import Bus, ParameterError
 from .models import MODELS
 from .models.common import PARAMETER_FIELDS, ModelParameters, RoadInput, parameter_vector
-from .road import FLAT, Route, Segment
+from .road import FLAT, Route, Segment, as_route
+from .validity import check_speed, response_warnings, road_warnings
 from .weighting import weighting_state_space
 
 __all__ = [
@@ -176,11 +177,17 @@ def plan_phases(route: Route, wheelbase: float, tail: float, options: SolverOpti
     """Split a crossing into phases at every segment boundary under either wheel.
 
     Labels are the paper's road conditions (``I``, ``II``, ``III``, ``between``) of the feature
-    involved, ``tail`` after the rear wheel has left the last feature, ``flat`` between features.
-    With several features each condition is prefixed by the feature's number (``1:III+2:I``).
+    involved, and ``tail`` after the rear wheel has left the last feature. With several features
+    each condition is prefixed by the feature's number (``1:III+2:I``), and flat road with no
+    feature under or between the wheels, after feature ``k`` and before ``k + 1``, is ``gap k-k+1``
+    (``gap 1-2``). Every label denotes one contiguous stretch ``[x_a, x_b]`` of the crossing (one
+    or more consecutive phases): feature ``k`` is involved on ``[start_k, end_k + L]`` and each of
+    its conditions on one interval of it, so the set where a label holds is an intersection of
+    intervals; only "no feature involved" has several pieces, and those are told apart by number.
     """
     if not (math.isfinite(tail) and tail >= 0):
         raise ParameterError(f"run.tail = {tail!r} m must be >= 0")
+    route = as_route(route)
     segments = route.segments()
     end = route.end + wheelbase + tail
     cuts = {route.start, end}
@@ -205,8 +212,12 @@ def plan_phases(route: Route, wheelbase: float, tail: float, options: SolverOpti
                 conditions.append(f"{number}:{cond}" if several else cond)
         if conditions:
             label = "+".join(conditions)
+        elif x0 >= route.end + wheelbase - 1e-9:
+            label = "tail"
         else:
-            label = "tail" if x0 >= route.end + wheelbase - 1e-9 else "flat"
+            # Every feature that starts before this gap has been left by both wheels.
+            behind = sum(1 for start, _ in extents if start < mid)
+            label = f"gap {behind}-{behind + 1}"
         n = max(options.min_samples, math.ceil((x1 - x0) / options.sample_spacing) + 1)
         phases.append(Phase(label, x0, x1, route.segment_at(mid), route.segment_at(mid - wheelbase), n))
     return phases
@@ -574,7 +585,8 @@ class SimulationResult:
         Front-wheel travel [m] and time since the front wheel met the first feature [s]. A phase
         boundary appears twice, once as the last sample of a phase and once as the first of the next.
     phase : ndarray of str
-        Phase label of each sample (``I``, ``II``, ``III``, ``between``, ``tail``, ...).
+        Phase label of each sample (``I``, ``II``, ``III``, ``between``, ``tail``; with several
+        features ``1:III+2:I``, ``gap 1-2``, ...); each label is one contiguous run of samples.
     phase_index : ndarray of int
         Index of the integration phase of each sample.
     road_front, road_rear : ndarray
@@ -586,6 +598,9 @@ class SimulationResult:
     integrals : dict of str to ndarray
         The running axle integrals :data:`INTEGRAL_NAMES` of the weighted crossing (empty when
         simulated with ``comfort=False``); :meth:`point_at` turns them into any point's.
+    warnings : tuple of busopt.validity.RangeWarning
+        Where the crossing leaves the range of the linear model (an axle at ``|a| >= g``, a
+        deflection beyond the suspension travel, an implausible road); empty when it does not.
     """
 
     model: str
@@ -601,6 +616,7 @@ class SimulationResult:
     pitch_rate: np.ndarray
     points: dict = field(default_factory=dict)
     integrals: dict = field(default_factory=dict)
+    warnings: tuple = ()
 
     @property
     def has_comfort(self) -> bool:
@@ -624,7 +640,7 @@ class SimulationResult:
         """The sample slices (one per integration phase) that make up a window."""
         mask = np.ones(self.x.size, bool) if window == "all" else self.phase == window
         if not mask.any():
-            raise ValueError(f"unknown window {window!r}; this crossing has {', '.join(self.windows)}")
+            raise ParameterError(f"unknown window {window!r}; this crossing has {', '.join(self.windows)}")
         return self._runs(mask)
 
     def point_at(self, x_seat: float) -> PointSeries:
@@ -663,11 +679,31 @@ class SimulationResult:
         window : str
             ``all`` or a phase label.
         """
-        series = self.points[point]
+        series = self.series(point)
+        if quantity not in _DERIVATIVE:
+            raise ParameterError(f"unknown quantity {quantity!r}; allowed values are {', '.join(_DERIVATIVE)}")
         f, df = getattr(series, quantity), getattr(series, _DERIVATIVE[quantity])
         if f is None:
-            raise ValueError(f"{point} has no {quantity}")
+            why = ("axle points only" if quantity == "deflection"
+                   else "simulate with comfort=True for the ISO 2631-1 weighted quantities")
+            raise ParameterError(f"{point} has no {quantity} ({why})")
         return hermite_peak(self.t, f, df, self.window_runs(window))
+
+    def series(self, point: str) -> PointSeries:
+        """The :class:`PointSeries` of a point by name (``front_axle``, ``rear_axle``, ``seat@X``).
+
+        Raises
+        ------
+        ParameterError
+            For a name the crossing does not have, listing those it has.
+        """
+        try:
+            return self.points[point]
+        except (KeyError, TypeError):
+            raise ParameterError(
+                f"no point {point!r} in this crossing; it has {', '.join(self.points)} "
+                "(result.point_at(x) gives the motion of any body point x m behind the front axle)"
+            ) from None
 
     def summary(self, criterion=None) -> dict:
         """Peaks and comfort metrics per point and window, the ``points`` part of ``summary.json``.
@@ -731,6 +767,7 @@ class SimulationResult:
             "wheelbase": self.wheelbase,
             "series": {k: v.tolist() for k, v in self.columns().items()},
             "points": self.summary(),
+            "warnings": [w.to_dict() for w in self.warnings],
         }
 
     def to_csv(self, path) -> None:
@@ -803,9 +840,10 @@ def simulate(
     Parameters
     ----------
     bus : Bus
-    route : Route
+    route : Route or road feature
+        The road; a single feature (``Hump(0.075, 3.7)``, ...) is placed at x = 0.
     speed : float
-        v [m/s], > 0.
+        v [m/s], ``0 < v <= busopt.validity.MAX_SPEED`` (40 m/s).
     seats : sequence of float
         Seat positions, distance behind the front axle [m], on the body.
     model : {"halfcar", "paper"}
@@ -822,11 +860,18 @@ def simulate(
     Returns
     -------
     SimulationResult
+        With ``warnings`` where the crossing leaves the linear model's range
+        (:mod:`busopt.validity`: axle ``|a| >= g``, deflection > 0.08 m, implausible road).
+
+    Raises
+    ------
+    ParameterError
+        A bad model, speed, seat or road (one line naming it).
     """
     if model not in MODELS:
         raise ParameterError(f"unknown model {model!r}; allowed values are {', '.join(sorted(MODELS))}")
-    if isinstance(speed, bool) or not isinstance(speed, (int, float)) or not math.isfinite(speed) or speed <= 0:
-        raise ParameterError(f"speed = {speed!r} m/s must be a positive number")
+    speed = check_speed(speed, "speed")
+    route = as_route(route)
     if model == "paper" and (bus.c_front or bus.c_rear):
         raise ParameterError(
             "model 'paper' has no dampers: set bus.c_front = bus.c_rear = 0 or use model 'halfcar'"
@@ -889,4 +934,4 @@ def simulate(
     )
     for pos in seats:
         result.points[seat_name(pos)] = result.point_at(pos)
-    return result
+    return dataclasses.replace(result, warnings=road_warnings(route) + response_warnings(result))

@@ -49,6 +49,7 @@ from .config import DEFAULT_SEATS
 from .models.common import parameter_vector
 from .comfort import crossing_comfort_function
 from .simulate import OUTPUT_ROW, crossing_function, crossing_inputs, hermite_peak, plan_phases, seat_name
+from .validity import check_speed, road_warnings
 
 
 __all__ = [
@@ -186,6 +187,7 @@ class SpeedLimitSettings:
             object.__setattr__(self, "seats", _seats(s, self.seats))
         _number(s, "v_min", self.v_min, "m/s", positive=True)
         _number(s, "v_max", self.v_max, "m/s", positive=True)
+        check_speed(self.v_max, "speed_limit.v_max")
         if self.v_min >= self.v_max:
             raise ParameterError(f"speed_limit.v_min = {self.v_min:g} m/s must be below v_max = {self.v_max:g} m/s")
         _number(s, "scan_step", self.scan_step, "m/s", positive=True)
@@ -632,6 +634,7 @@ def run_speed_limit(cfg, settings: SpeedLimitSettings = SpeedLimitSettings(), pr
             "criterion_at_v_min": found["criterion_at_v_min"],
             "evaluations": found["evaluations"],
             "scan": found["scan"],
+            "warnings": [w.to_dict() for w in road_warnings(route)],
         }
         roads.append(entry)
         evaluations += found["evaluations"]

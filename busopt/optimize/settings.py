@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 from ..bus import Bus, ParameterError
 from ..speed_limit import SpeedLimitSettings, _check_keys, _number, _seats
+from ..validity import check_speed
 
 OBJECTIVES = ("peak", "comfort", "max-speed-limit")
 _LOAD_FIELDS = ("mass", "pitch_inertia", "cg_to_front_axle", "cg_to_rear_axle", "cg_height")
@@ -181,6 +182,8 @@ class OptimizeSettings:
             if not isinstance(self.speeds, (list, tuple)) or not self.speeds:
                 raise ParameterError(f"optimize.speeds must be a non-empty list of speeds in m/s, got {self.speeds!r}")
             object.__setattr__(self, "speeds", tuple(_number(s, "speeds", v, "m/s", positive=True) for v in self.speeds))
+            for v in self.speeds:
+                check_speed(v, "optimize.speeds")
         object.__setattr__(self, "k_front_bounds", _pair(s, "k_front_bounds", self.k_front_bounds, "N/m", positive=True))
         object.__setattr__(self, "k_rear_bounds", _pair(s, "k_rear_bounds", self.k_rear_bounds, "N/m", positive=True))
         object.__setattr__(self, "c_front_bounds", _pair(s, "c_front_bounds", self.c_front_bounds, "N s/m", nonnegative=True))
