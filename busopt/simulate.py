@@ -6,7 +6,9 @@ It is split into *phases* at every ``x`` where a wheel enters or leaves a road s
 the road input is smooth inside each phase and CVODES never steps across a kink; the state is
 carried across phase boundaries. For the paper's section these are its road conditions I (front
 wheel on the section), II (both), III (rear only), then ``tail``; a section shorter than the
-wheelbase gives ``between`` (neither wheel on it) instead of II.
+wheelbase gives ``between`` (neither wheel on it) instead of II. With several features the
+conditions carry the feature's number and the flat road between features ``k`` and ``k + 1`` is
+``gap k-k+1``; every label is one contiguous stretch of road (:func:`plan_phases`).
 
 Each phase is integrated in the normalised coordinate ``tau in [0, 1]``,
 ``x = x0 + tau (x1 - x0)``, ``dX/dtau = (x1 - x0)/v f(X, y(x), ...)``, so the output grid is fixed
@@ -677,7 +679,14 @@ class SimulationResult:
             ``front_axle``, ``rear_axle`` or ``seat@X``.
         quantity : {"acceleration", "displacement", "velocity", "deflection", "weighted_acceleration"}
         window : str
-            ``all`` or a phase label.
+            ``all`` or a phase label (:attr:`windows`).
+
+        Raises
+        ------
+        ParameterError
+            An unknown point, quantity or window (the message lists the allowed ones), or a
+            quantity the point does not have (deflection off the axles, weighted quantities
+            without ``comfort=True``).
         """
         series = self.series(point)
         if quantity not in _DERIVATIVE:
