@@ -11,6 +11,7 @@ import dataclasses
 import json
 import sys
 import time
+from importlib.metadata import entry_points
 from pathlib import Path
 
 from . import __version__
@@ -120,12 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
     command("comfort", cmd_comfort, "ISO 2631-1 comfort at every seat row: seat map and seat selection")
     command("optimize", cmd_optimize, "optimise suspension stiffness (and damping) with IPOPT over the config's scenarios")
     command("speed-limit", cmd_speed_limit, "recommended crossing speed per road under the comfort criterion")
-    study = sub.add_parser("study", help="runnable studies", description="runnable studies")
-    study_sub = study.add_subparsers(dest="study", required=True)
-    paper = study_sub.add_parser("paper", help="reproduce the seed paper and audit its conclusions")
-    paper.add_argument("--out", metavar="DIR", help="output folder, must not exist (default: runs/study-paper-TIMESTAMP)")
-    paper.add_argument("--fast", action="store_true", help="coarse grids: the same pipeline in seconds")
-    paper.set_defaults(handler=cmd_study_paper, json=False)
+    _add_study_parsers(sub)
     command("loads", cmd_loads, "static axle loads under longitudinal acceleration (paper Eq. 5, Fig. 2)")
     return parser
 
@@ -186,12 +182,44 @@ def cmd_speed_limit(args) -> int:
     return 0
 
 
-def cmd_study_paper(args) -> int:
-    from studies.paper import run_paper_study
+#: The entry-point group where studies register (``pyproject.toml``); busopt never imports a study.
+STUDY_ENTRY_POINTS = "busopt.studies"
 
-    out = args.out or default_output_path("study-paper")
+
+def installed_studies() -> dict:
+    """The studies registered in the ``busopt.studies`` entry-point group, by name.
+
+    Each entry point names a module with ``SUMMARY`` (one line), ``DESCRIPTION`` (the ``--help``
+    text) and ``run(out_folder, fast=False, progress=None)``. Loading one imports only that light
+    module; the study's own imports wait for ``run``. Of two entry points with one name, the first
+    on ``sys.path`` wins, as for imports.
+    """
+    found = {}
+    for entry in entry_points(group=STUDY_ENTRY_POINTS):
+        found.setdefault(entry.name, entry)
+    return {name: found[name].load() for name in sorted(found)}
+
+
+def _add_study_parsers(sub) -> None:
+    """``busopt study NAME [--out DIR] [--fast]``, one NAME per installed study."""
+    study = sub.add_parser(
+        "study", help="runnable studies: each writes a report, tables and figures into one folder",
+        description="Runnable studies: each writes a report (Markdown and HTML), its tables and its figures "
+                    "into one output folder. `busopt study NAME --help` describes one.")
+    study_sub = study.add_subparsers(dest="study", required=True, title="studies")
+    for name, module in installed_studies().items():
+        p = study_sub.add_parser(name, help=module.SUMMARY, description=module.DESCRIPTION,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+        p.add_argument("--out", metavar="DIR",
+                       help=f"output folder, must not exist (default: runs/study-{name}-TIMESTAMP)")
+        p.add_argument("--fast", action="store_true", help="coarse grids: the same pipeline in seconds")
+        p.set_defaults(handler=cmd_study, study_module=module, json=False)
+
+
+def cmd_study(args) -> int:
+    out = args.out or default_output_path(f"study-{args.study}")
     with output_folder(out) as staging:
-        run_paper_study(staging, fast=args.fast, progress=_progress)
+        args.study_module.run(staging, fast=args.fast, progress=_progress)
     _progress(f"wrote {out}/report.md and report.html")
     return 0
 

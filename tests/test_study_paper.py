@@ -17,10 +17,10 @@ import pytest
 from busopt.bus import Bus
 from busopt.models.paper_closed_form import paper_closed_form, paper_closed_form_condition
 from busopt.simulate import SolverOptions, crossing_inputs, plan_phases, simulate
-from studies.paper import run_paper_study
-from studies.paper.fit import FitSpec, SAMPLE_ROWS, fit, sample_function, symbolic_road_vector, verify
-from studies.paper.models import RoadParameters, model_peaks, net_acceleration_series
-from studies.paper.values import PAPER_VALUES_PATH, paper_values, table_entries
+from busopt_studies.paper import run_paper_study
+from busopt_studies.paper.fit import FitSpec, SAMPLE_ROWS, fit, sample_function, symbolic_road_vector, verify
+from busopt_studies.paper.models import RoadParameters, model_peaks, net_acceleration_series
+from busopt_studies.paper.values import PAPER_VALUES_PATH, paper_values, table_entries
 
 BUS = Bus.yutong_zk6105()
 H = 0.03
@@ -120,9 +120,9 @@ def test_ode_sample_jacobian_against_central_differences():
 def test_fit_recovers_parameters_of_synthetic_tables():
     # Tables made by the printed closed forms themselves at known (s, k), fitted the way the study
     # fits the printed ones (coarse grid, local grids, IPOPT): the fit must find (s, k) again.
-    from studies.paper.compute import fit_cells
-    from studies.paper.fit import grid_scan
-    from studies.paper.settings import StudySettings
+    from busopt_studies.paper.compute import fit_cells
+    from busopt_studies.paper.fit import grid_scan
+    from busopt_studies.paper.settings import StudySettings
 
     settings = StudySettings.for_run(False)
     s_true, k_true = 13.0, 240_000.0
@@ -304,7 +304,7 @@ def test_ode_fit_residuals_are_verified_by_simulation(fast_study):
     for key in fitted["cells"]:
         e = printed[key]
         if e.v not in by_speed:
-            from studies.paper.models import simulated_peaks
+            from busopt_studies.paper.models import simulated_peaks
             res = simulate(bus, road.route(), e.v, model="paper", tail=0.0, options=tight)
             by_speed[e.v] = simulated_peaks(res, road)
         col = {"net_front_cm": "net_front_cm", "net_rear_cm": "net_rear_cm"}.get(e.quantity) or (
@@ -332,7 +332,7 @@ def test_nlp_optimum_is_no_worse_than_the_grid(fast_study):
 
 
 def test_halfcar_modes_are_eigenfrequencies():
-    from studies.paper.compute import modal_frequencies, paper_model_frequency
+    from busopt_studies.paper.compute import modal_frequencies, paper_model_frequency
 
     w = modal_frequencies(BUS)
     b, c, k, m, I = 6.0, 3.0, 150_000.0, BUS.mass, BUS.pitch_inertia

@@ -30,7 +30,7 @@ coordinate ``tau in [0, 1]`` (``x = x0 + tau (x1 − x0)``: the phase boundaries
 derivative exactly). IPOPT then minimises ``sum r^2`` with every maximum replaced by the sample at
 the current argmax (a one-hot, signed selection passed as an NLP parameter); after each solve the
 argmax is recomputed and the solve repeated until it no longer moves. The result is verified with
-the dense, refined peaks of :mod:`studies.paper.models` (``SimulationResult.peak`` for the ODE,
+the dense, refined peaks of :mod:`busopt_studies.paper.models` (``SimulationResult.peak`` for the ODE,
 ``paper_peak_table`` for the closed forms): the reported residuals are those verified values.
 
 Seeds and reachability
