@@ -85,7 +85,7 @@ def cmd_simulate(args) -> int:
         write_json(staging / "summary.json", summary)
         for r in results:
             r.to_csv(staging / f"timeseries_v{_speed_tag(r.speed)}.csv")
-        plot_crossings(results, staging)
+        plot_crossings(results, staging, bus=cfg.bus, road_names=cfg.route.names)
     _progress(f"wrote {out}")
     if args.json:
         print(json.dumps(summary, indent=2))
