@@ -246,9 +246,10 @@ def test_outputs_are_complete(fast_study):
     assert sum(name.endswith(".png") for name in tables["files"]) >= 10
     assert sum(name.endswith(".csv") for name in tables["files"]) >= 12
     html = (folder / "report.html").read_text()
-    assert html.startswith("<!DOCTYPE html>") and "http" not in html
-    for src in re.findall(r'<img src="([^"]+)"', html):
-        assert (folder / src).is_file(), src
+    # report.html embeds its figures (tests/test_figures.py renders it in a browser).
+    sources = re.findall(r'<img src="([^"]+)"', html)
+    assert len(sources) >= 10 and all(src.startswith("data:image/png;base64,") for src in sources)
+    assert html.startswith("<!DOCTYPE html>") and "http" not in re.sub(r'src="data:[^"]*"', "", html)
     md = (folder / "report.md").read_text()
     for heading in ("§2", "Tables 3–5", "resonance claim", "Table 6", "Conclusions audit", "NLP layer", "Brute-force"):
         assert heading in md, heading

@@ -2,14 +2,18 @@
 
 The report is built once as a list of blocks (headings, paragraphs, lists, tables, figures) and
 rendered twice, so report.md and report.html always say the same thing. Inline markup: ``code``,
-``**bold**`` and ``*italic*`` only.
+``**bold**`` and ``*italic*`` only. The Markdown links its figures by relative path; the HTML
+embeds them (base64 ``data:`` URIs), so report.html stands alone wherever it is moved.
 """
 
 from __future__ import annotations
 
+import base64
 import html
+import mimetypes
 import re
 from dataclasses import dataclass, field
+from pathlib import Path
 
 __all__ = ["Document"]
 
@@ -28,6 +32,12 @@ def _inline_html(text: str) -> str:
         else:
             out.append(html.escape(part))
     return "".join(out)
+
+
+def _data_uri(path: Path) -> str:
+    """The file at ``path`` as a ``data:`` URI (MIME type from its suffix)."""
+    mime = mimetypes.guess_type(path.name)[0] or "application/octet-stream"
+    return f"data:{mime};base64,{base64.b64encode(path.read_bytes()).decode('ascii')}"
 
 
 def _cell_md(text) -> str:
@@ -80,7 +90,16 @@ class Document:
                 lines += [f"![{block[2]}]({block[1]})", "", f"*{block[2]}*", ""]
         return "\n".join(lines).rstrip() + "\n"
 
-    def to_html(self) -> str:
+    def to_html(self, image_folder: str | Path) -> str:
+        """The document as one self-contained HTML page.
+
+        Parameters
+        ----------
+        image_folder : str or pathlib.Path
+            Folder the figures' relative paths are read from; each figure is embedded in the page
+            as a base64 ``data:`` URI (a missing file raises :class:`FileNotFoundError`).
+        """
+        folder = Path(image_folder)
         body = [f"<h1>{_inline_html(self.title)}</h1>"]
         for block in self.blocks:
             kind = block[0]
@@ -98,8 +117,8 @@ class Document:
                 trs = "".join("<tr>" + "".join(f"<td>{_inline_html(str(c))}</td>" for c in row) + "</tr>" for row in rows)
                 body.append(f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{trs}</tbody></table>")
             elif kind == "img":
-                src, caption = html.escape(block[1], quote=True), _inline_html(block[2])
-                body.append(f'<figure><a href="{src}"><img src="{src}" alt="{html.escape(block[2], quote=True)}"></a>'
+                src, caption = _data_uri(folder / block[1]), _inline_html(block[2])
+                body.append(f'<figure><img src="{src}" alt="{html.escape(block[2], quote=True)}">'
                             f"<figcaption>{caption}</figcaption></figure>")
         style = (
             "body{font-family:system-ui,sans-serif;max-width:72em;margin:2em auto;padding:0 1em;line-height:1.45}"

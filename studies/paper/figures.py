@@ -1,7 +1,7 @@
 """Figures of the paper study (PNG), drawn from the tables dict and the crossings it came from.
 
-matplotlib's object API only (no pyplot), rendered through the Agg canvas, as in
-:mod:`busopt.plotting`.
+matplotlib's object API only (no pyplot), written by :func:`busopt.plotting.save_figure` as every
+busopt figure is (legible at its saved size).
 """
 
 from __future__ import annotations
@@ -9,14 +9,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import LogNorm
 from matplotlib.ticker import NullFormatter
 from matplotlib.figure import Figure
 
 from busopt.bus import Bus
 from busopt.models.paper_closed_form import paper_closed_form
-from busopt.plotting import plot_axle_loads
+from busopt.plotting import MIN_DPI, plot_axle_loads, save_figure
 
 from .compute import SIM_MODELS, bus_of, road_of, spec_by_key
 from .models import CONDITIONS, MODEL_LABELS, net_acceleration_series, simulate_model
@@ -29,17 +28,16 @@ GROUP_COLORS = {"low": "black", "medium": "tab:red", "high": "tab:blue"}
 SET_LABELS = {"nominal": "nominal set", "fit": "fitted set", "fit_ode": "ODE-fitted set"}
 
 
-#: Resolution of the full and the fast run's figures [dots per inch].
-DPI = {"full": 100, "fast": 60}
+#: Resolution of the full and the fast run's figures [dots per inch]: the fast run's figures are as
+#: legible as the full run's (only its grids are coarser).
+DPI = {"full": MIN_DPI, "fast": MIN_DPI}
 
 
 def _save(fig: Figure, path: Path, dpi: int, **margins) -> Path:
     # Fixed margins: matplotlib's automatic layouts cost seconds on many-panel figures.
-    FigureCanvasAgg(fig)
     fig.subplots_adjust(**{"left": 0.07, "right": 0.98, "bottom": 0.08, "top": 0.9, "wspace": 0.32, "hspace": 0.42,
                            **margins})
-    fig.savefig(path, format="png", dpi=dpi)
-    return path
+    return save_figure(fig, path, dpi)
 
 
 def _quantity_columns(reading: str) -> list[tuple[str, str, str]]:

@@ -2,7 +2,7 @@
 
 :func:`run_paper_study` writes into one (staging) folder:
 
-- ``report.md`` and ``report.html`` (figures linked relatively), generated from the tables only;
+- ``report.md`` (figures linked relatively) and ``report.html`` (figures embedded), generated from the tables only;
 - ``tables.json``: every number of the report (and the paper's printed values it compares with);
 - one CSV per table, one PNG per figure.
 """
@@ -202,7 +202,7 @@ def run_paper_study(out_folder: Path, fast: bool = False, progress=None) -> dict
     progress("report")
     doc = build_report(tables)
     (folder / "report.md").write_text(doc.to_markdown())
-    (folder / "report.html").write_text(doc.to_html())
+    (folder / "report.html").write_text(doc.to_html(folder))
     (folder / "tables.json").write_text(json.dumps(tables, indent=1, default=_json_default) + "\n")
     progress(f"paper study done in {time.perf_counter() - start:.1f} s")
     return json.loads((folder / "tables.json").read_text())
