@@ -428,11 +428,10 @@ def crossing_comfort_function(model_name: str, structure: tuple, integrator_key:
 
 #: Why 0.8 m is the default seat pitch.
 SEAT_PITCH_SOURCE = (
-    "0.8 m seat pitch: UN ECE Regulation No. 107 (buses and coaches), Annex 3 para. 7.7.8.4, requires "
-    "at least 650 mm (classes I, A, B: city buses) or 680 mm (classes II, III: interurban and coaches) "
-    "between the front of a seat back and the back of the seat in front; with a seat back ~0.1 m "
-    "thick the pitch is at least ~0.75-0.78 m, and 0.8 m is a common interurban/coach layout such as "
-    "the paper's Yutong ZK6105 (figures quoted from the regulation from memory, not re-checked here)"
+    "0.8 m seat pitch: an assumed row spacing, typical of interurban buses and coaches such as the "
+    "paper's Yutong ZK6105; it is not taken from the paper or from a regulation (minimum seat spacings "
+    "are set by UN ECE Regulation No. 107, Annex 3, whose figures busopt does not quote). Give the "
+    "real rows as [seats] positions to use a real layout"
 )
 
 
