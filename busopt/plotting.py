@@ -63,7 +63,8 @@ def save_figure(fig: Figure, path: str | Path, dpi: float = MIN_DPI) -> Path:
 
     The resolution is ``dpi`` raised, if needed, to :data:`MIN_DPI` and to what makes the PNG
     :data:`MIN_WIDTH_PX` wide; every text (titles, labels, ticks, legends, annotations) smaller
-    than :data:`MIN_TEXT_PX` pixels at that resolution is enlarged to it.
+    than :data:`MIN_TEXT_PX` pixels at that resolution is enlarged to it. The PNG's ``Title``
+    text chunk holds :func:`figure_title`.
 
     Parameters
     ----------
@@ -84,8 +85,16 @@ def save_figure(fig: Figure, path: str | Path, dpi: float = MIN_DPI) -> Path:
     FigureCanvasAgg(fig)
     dpi = _saved_dpi(fig, dpi)
     _raise_small_text(fig, dpi)
-    fig.savefig(out, format="png", dpi=dpi)
+    # The title also goes into the PNG's Title text chunk: file browsers show it, tests read it.
+    fig.savefig(out, format="png", dpi=dpi, metadata={"Title": figure_title(fig), "Software": "busopt"})
     return out
+
+
+def figure_title(fig: Figure) -> str:
+    """The figure's suptitle, else its axes titles joined by `` | ``."""
+    if fig.get_suptitle():
+        return fig.get_suptitle()
+    return " | ".join(t for ax in fig.axes if (t := ax.get_title()))
 
 
 def smallest_text_px(fig: Figure, dpi: float) -> float:
