@@ -96,7 +96,7 @@ def cmd_simulate(args) -> int:
         write_json(staging / "summary.json", summary)
         for r in results:
             r.to_csv(staging / f"timeseries_v{_speed_tag(r.speed)}.csv")
-        plot_crossings(results, staging)
+        plot_crossings(results, staging, bus=cfg.bus, road_names=cfg.route.names)
     _progress(f"wrote {out}")
     _print_warnings([w for run in summary["runs"] for w in run["warnings"]])
     if args.json:
