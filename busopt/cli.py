@@ -1,7 +1,10 @@
 """The ``busopt`` command line: one subcommand per job, each reading an optional TOML config.
 
-User errors (bad TOML, unknown key or preset, non-physical value) print one line
-``busopt: error: ...`` and exit with status 2; nothing is left in the output folder.
+Exit status: 0 the command did its job; 1 it ran and wrote its result in full, but the result has
+no answer (``speed-limit``: no speed meets the criterion on some road; ``optimize``: not
+converged); 2 a user error (bad TOML, unknown key or preset, non-physical value, a run too large
+to fit; one line ``busopt: error: ...``, nothing written); 130 / 143 stopped by SIGINT (Ctrl-C) /
+SIGTERM (one line, nothing written, no staging folder left; :mod:`busopt.interrupt`).
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import __version__
+from . import __version__, interrupt
 from .bus import ParameterError
 from .config import DEFAULT_SEATS, load_config
 from .outputs import default_output_path, output_folder, write_json
@@ -227,16 +230,24 @@ def cmd_loads(args) -> int:
 
 
 def main(argv=None) -> int:
+    """Run one command; returns the exit status (see the module docstring)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        return args.handler(args)
-    except ParameterError as err:
-        print(f"busopt: error: {err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("busopt: interrupted; nothing was written", file=sys.stderr)
-        return 130
+    with interrupt.handling():
+        try:
+            return args.handler(args)
+        except BaseException as err:
+            # A signal may surface as the failed CasADi evaluation it interrupted (a RuntimeError)
+            # rather than as KeyboardInterrupt: the recorded signal decides.
+            if isinstance(err, KeyboardInterrupt) or interrupt.received() is not None:
+                signum = interrupt.received()
+                name = interrupt.SIGNALS.get(signum, "SIGINT")
+                interrupt.report(f"busopt: interrupted by {name}; nothing was written")
+                return interrupt.exit_status(signum)
+            if isinstance(err, ParameterError):
+                print(f"busopt: error: {err}", file=sys.stderr)
+                return 2
+            raise
 
 
 if __name__ == "__main__":

@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from . import interrupt
 from .bus import Bus, ParameterError
 from .models import MODELS
 from .models.common import PARAMETER_FIELDS, ModelParameters, RoadInput, parameter_vector
@@ -784,6 +785,7 @@ def _evaluate(fn: ca.Function, *args) -> list[np.ndarray]:
     for i, out in enumerate(outs):
         buffer.set_res(i, memoryview(out))
     run()
+    interrupt.check()  # CasADi turns a Ctrl-C inside CVODES into a failed evaluation
     return [out.T for out in outs]
 
 

@@ -43,6 +43,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from . import interrupt
 from .bus import ParameterError
 from .comfort import ComfortCriterion
 from .config import DEFAULT_SEATS
@@ -252,6 +253,7 @@ class _Batch:
             self.inputs[1][:] = speeds[self.order]
             self.inputs[2][:] = np.tile(road, self.n)
             self._eval()
+            interrupt.check()  # a Ctrl-C inside CVODES reads as a failed evaluation
             if self.buffer.ret() != 0:
                 raise RuntimeError("the integrator failed (CVODES returned an error)")
             columns = self.output.reshape(self.n_rows, self.n * self.n_cols, order="F")
@@ -381,12 +383,14 @@ class Crossing:
             try:
                 values = fn(B[:, order], V[None, order], self.road)
             except RuntimeError as err:
+                interrupt.check()
                 raise RuntimeError(
                     f"CVODES failed on a batch of weighted crossings of {self.name}: {str(err).splitlines()[-1]}"
                 ) from None
             block = np.empty((len(seats), chunk))
             block[:, order] = np.asarray(values[index]).reshape(len(seats), chunk)
             out[:, i:j] = block[:, : j - i]
+            interrupt.check()
         return out
 
     def times(self, speeds) -> np.ndarray:

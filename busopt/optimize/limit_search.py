@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .. import interrupt
 from ..simulate import hermite_peak
 from ..speed_limit import BUILD_LOCK, comfort_bands
 from .problem import DESIGN, frequencies
@@ -252,6 +253,7 @@ class LimitSearch:
         lbx = np.r_[np.maximum(self.lo / scale - z, -radius), -np.inf, np.zeros(len(slacks))]
         ubx = np.r_[np.minimum(self.hi / scale - z, radius), self.p.v_range[1], np.full(len(slacks), np.inf)]
         res = solver(x0=np.zeros(x.shape[0]), lbx=lbx, ubx=ubx, lbg=np.array(lbg), ubg=np.array(ubg))
+        interrupt.check()  # IPOPT reports an interrupted evaluation as a failed solve
         if not solver.stats()["success"]:
             return np.zeros(n), 0.0
         sol = np.asarray(res["x"]).ravel()

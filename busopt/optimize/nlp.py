@@ -5,6 +5,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from .. import interrupt
 from ..comfort import crossing_comfort_function
 from ..simulate import OUTPUT_ROW
 from ..speed_limit import THREADS
@@ -75,6 +76,8 @@ class IterationWatch(ca.Callback):
 
     def eval(self, arg):
         self.iteration += 1
+        if interrupt.requested():  # Ctrl-C / SIGTERM: stop here, the caller's check raises
+            return [1.0]
         stop = self.judge(self.iteration, float(arg[1]), np.asarray(arg[2]).ravel(), np.asarray(arg[0]).ravel(),
                           np.asarray(arg[3]).ravel(), np.asarray(arg[4]).ravel())
         return [1.0 if stop else 0.0]
@@ -261,6 +264,7 @@ class Solver:
         lbx, ubx = self.bounds()
         x0 = np.clip(np.asarray(x0, float) / self.scales, lbx, ubx)
         result = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        interrupt.check()  # IPOPT reports an interrupted evaluation as a failed solve
         stats = solver.stats()
         return {
             "x": np.asarray(result["x"]).ravel() * self.scales,

@@ -52,6 +52,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from busopt import interrupt
 from busopt.bus import Bus
 from busopt.simulate import SolverOptions, crossing_function, crossing_inputs, plan_phases
 from busopt.simulate import OUTPUT_ROW as _ROW  # row of each output of crossing_function
@@ -458,6 +459,7 @@ def fit(spec: FitSpec, bus: Bus, h: float, entries, seed: tuple, bounds: dict, *
     for beta in betas:
         e0 = np.asarray(r_smooth(z, beta)).ravel()
         sol = smooth(x0=np.r_[z, e0], p=beta, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+        interrupt.check()  # IPOPT reports a Ctrl-C inside CVODES as a failed solve: stop here
         status = smooth.stats()["return_status"]
         z = np.asarray(sol["x"]).ravel()[:2]
         W, r, idx = selection(z)
@@ -472,6 +474,7 @@ def fit(spec: FitSpec, bus: Bus, h: float, entries, seed: tuple, bounds: dict, *
     for it in range(1, max_outer + 1):
         e0 = np.asarray(r_select(z, W.ravel(order="F"))).ravel()
         sol = select(x0=np.r_[z, e0], p=W.ravel(order="F"), lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+        interrupt.check()
         status = select.stats()["return_status"]
         z = np.asarray(sol["x"]).ravel()[:2]
         W, r, idx = selection(z)
