@@ -184,7 +184,9 @@ def cmd_speed_limit(args) -> int:
     else:
         print(speed_limit_table(result))
     if not result["success"]:
-        print(f"busopt: error: {result['message']}", file=sys.stderr)
+        # A result, not a user error: written in full (recommended_limit null), exit status 1.
+        print(f"busopt: no speed meets the criterion: {result['message']} (see {out}/speed_limits.json)",
+              file=sys.stderr)
         return 1
     return 0
 

@@ -84,6 +84,13 @@ INTEGRAL_NAMES = (
     "awf2_ff", "awf2_fr", "awf2_rr",
 )
 
+#: Most output samples one crossing may have. A sample of the weighted crossing holds 82 numbers
+#: in CasADi (its 50 states, 18 outputs, 14 integrals) and the result, the summary, the CSV and the
+#: figures hold about as many again: ``busopt simulate`` peaked at 2.8 GB and took 105 s for one
+#: speed at 1,000,000 samples (200,000: 0.7 GB, 45 s), measured. Beyond it CVODES' output grid
+#: does not fit in memory (``tail = 1e7`` m: 2e8 samples, ``std::bad_alloc`` after 41 s).
+MAX_SAMPLES_PER_CROSSING = 1_000_000
+
 # CVODES carries the filter states as w / _FILTER_SCALE and the integrals as I / _INTEGRAL_SCALE.
 # With a scalar absolute tolerance this gives them their own: abstol * scale in their units (1e-8
 # m/s^2 and 1e-8 at the default abstol), while the relative tolerance stays the same. Without the
@@ -210,7 +217,23 @@ def plan_phases(route: Route, wheelbase: float, tail: float, options: SolverOpti
             label = "tail" if x0 >= route.end + wheelbase - 1e-9 else "flat"
         n = max(options.min_samples, math.ceil((x1 - x0) / options.sample_spacing) + 1)
         phases.append(Phase(label, x0, x1, route.segment_at(mid), route.segment_at(mid - wheelbase), n))
+    check_crossing_size(phases, route, tail, options)
     return phases
+
+
+def check_crossing_size(phases: list[Phase], route: Route, tail: float, options: SolverOptions) -> None:
+    """Refuse, before anything is built, a crossing of more than :data:`MAX_SAMPLES_PER_CROSSING`
+    output samples (one line naming the keys that set the number)."""
+    n = sum(p.n_samples for p in phases)
+    if n <= MAX_SAMPLES_PER_CROSSING:
+        return
+    length = phases[-1].x_end - phases[0].x_start
+    raise ParameterError(
+        f"a crossing of {length:.4g} m (road {route.end - route.start:.4g} m + wheelbase + run.tail = {tail:g} m) "
+        f"at run.sample_spacing = {options.sample_spacing:g} m (run.min_samples = {options.min_samples} per phase) "
+        f"has {n:.3g} output samples; at most {MAX_SAMPLES_PER_CROSSING:,} fit (about 3 GB): "
+        "shorten run.tail or raise run.sample_spacing"
+    )
 
 
 # -- building the CasADi functions (once per structure) ----------------------------------------------

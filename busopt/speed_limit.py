@@ -82,6 +82,33 @@ SCAN_RELTOL = 1e-6
 #: m/s^2; within 0.4 % from 0.1 m/s^2 up).
 SPEED_SCAN_RELTOL = {"peak": 1e-5, "weighted_rms": 1e-6, "vdv": 1e-6}
 SPEED_SCAN_SPACING, SPEED_SCAN_MIN_SAMPLES = 0.2, 11
+#: Most speeds the scan of one road may have. A scan speed costs 1-2 ms per load case on two cores
+#: (default road: 3,801 speeds in 7.3 s, 3,997 speeds up to 1000 m/s in 4.5 s, measured), so a
+#: scan takes at most about 40 s per road and load case; ``v_max = 1e5`` m/s at the default step
+#: would be 399,997 speeds, a quarter of an hour.
+MAX_SCAN_SPEEDS = 20_000
+#: Speeds per block of the scan: progress is reported between blocks, and a block holds at most
+#: :data:`BLOCK_SAMPLES` output samples (12 rows of 8 bytes: 384 MB) however long the crossing.
+SCAN_BLOCK, BLOCK_SAMPLES = 1024, 4_000_000
+#: A scan that has run this long [s] reports its progress after every block.
+PROGRESS_AFTER = 2.0
+
+
+def scan_size(settings) -> int:
+    """Number of speeds of the scan of ``settings`` (what :attr:`SpeedLimitSettings.scan_speeds`
+    would hold), computed without building the grid."""
+    return max(2, math.ceil((settings.v_max - settings.v_min) / settings.scan_step - 1e-9) + 1)
+
+
+def check_scan_size(settings) -> None:
+    """Refuse, before anything runs, a scan of more than :data:`MAX_SCAN_SPEEDS` speeds."""
+    n = scan_size(settings)
+    if n > MAX_SCAN_SPEEDS:
+        raise ParameterError(
+            f"speed_limit.v_min = {settings.v_min:g} m/s to v_max = {settings.v_max:g} m/s at scan_step = "
+            f"{settings.scan_step:g} m/s is a scan of {n:,} speeds per road; at most {MAX_SCAN_SPEEDS:,} are "
+            "allowed (1-2 ms each): narrow [v_min, v_max] or raise scan_step"
+        )
 
 
 def scan_options(options, reltol: float):
@@ -445,6 +472,25 @@ def _criterion(crossing: Crossing, buses: list, seats, speeds, metric: str = "pe
     return out
 
 
+def _scan_criterion(crossing: Crossing, buses: list, seats, speeds, metric: str, progress=None) -> np.ndarray:
+    """:func:`_criterion` over a scan, in blocks of at most :data:`SCAN_BLOCK` speeds and
+    :data:`BLOCK_SAMPLES` samples; after :data:`PROGRESS_AFTER` s each block reports its progress."""
+    block = max(1, min(SCAN_BLOCK, BLOCK_SAMPLES // crossing.n_samples))
+    if speeds.size <= block:
+        return _criterion(crossing, buses, seats, speeds, metric)
+    block = math.ceil(speeds.size / math.ceil(speeds.size / block))  # equal blocks: one batch size
+    started = time.perf_counter()
+    out = np.empty(speeds.size)
+    for i in range(0, speeds.size, block):
+        j = min(i + block, speeds.size)
+        out[i:j] = _criterion(crossing, buses, seats, speeds[i:j], metric)
+        elapsed = time.perf_counter() - started
+        if progress is not None and elapsed > PROGRESS_AFTER and j < speeds.size:
+            progress(f"speed-limit {crossing.name}: scanned {j:,}/{speeds.size:,} speeds "
+                     f"(up to {speeds[j - 1]:g} m/s) in {elapsed:.1f} s")
+    return out
+
+
 def _refine_crossings(fun, lo, hi, f_lo, f_hi, tolerance: float, max_iterations: int):
     """Shrink brackets ``[lo, hi]`` (``fun <= 0`` at ``lo``, ``> 0`` at ``hi``, either order) to
     ``tolerance``, all together.
@@ -503,7 +549,7 @@ def _refine_crossings(fun, lo, hi, f_lo, f_hi, tolerance: float, max_iterations:
 
 
 def comfort_bands(crossing: Crossing, buses: list, seats, settings: SpeedLimitSettings, limit: float,
-                  metric: str = "peak") -> dict:
+                  metric: str = "peak", progress=None) -> dict:
     """Admissible speed bands of one road and the recommended limit.
 
     Parameters
@@ -518,6 +564,8 @@ def comfort_bands(crossing: Crossing, buses: list, seats, settings: SpeedLimitSe
     limit : float
         The threshold on the criterion (unit of the metric).
     metric : {"peak", "weighted_rms", "vdv"}
+    progress : callable(str), optional
+        Receives a line per block of a scan that takes more than :data:`PROGRESS_AFTER` s.
 
     Returns
     -------
@@ -526,10 +574,11 @@ def comfort_bands(crossing: Crossing, buses: list, seats, settings: SpeedLimitSe
         ``scan`` (speeds and criterion), ``evaluations`` (crossings simulated).
     """
     tol = settings.tolerance
+    check_scan_size(settings)
     speeds = settings.scan_speeds
     # The scan only decides on which side of the threshold each speed lies: it runs at looser
     # tolerances, and the speeds within 1 % of the threshold are evaluated again at the run's.
-    crit = _criterion(crossing.scan_version(metric), buses, seats, speeds, metric)
+    crit = _scan_criterion(crossing.scan_version(metric), buses, seats, speeds, metric, progress)
     close = np.flatnonzero(np.abs(crit - limit) <= 0.01 * limit)
     if close.size:
         crit[close] = _criterion(crossing, buses, seats, speeds[close], metric)
@@ -613,6 +662,7 @@ def run_speed_limit(cfg, settings: SpeedLimitSettings = SpeedLimitSettings(), pr
         ``limit``, ``metric``, ``limited_by`` (``comfort``, ``v_max`` or ``v_min``), ``scan``.
     """
     progress = progress or (lambda message: None)
+    check_scan_size(settings)
     seats = _criterion_seats(cfg, settings.seats)
     criterion = settings.criterion(cfg)
     started = time.perf_counter()
@@ -621,7 +671,7 @@ def run_speed_limit(cfg, settings: SpeedLimitSettings = SpeedLimitSettings(), pr
     for name, route in zip(road_names(cfg.routes), cfg.routes):
         t0 = time.perf_counter()
         crossing = Crossing(route, cfg.bus.wheelbase, cfg.tail, cfg.model, cfg.options, name)
-        found = comfort_bands(crossing, buses, seats, settings, criterion.limit, criterion.metric)
+        found = comfort_bands(crossing, buses, seats, settings, criterion.limit, criterion.metric, progress)
         limit = found["recommended_limit"]
         entry = {
             "name": name,
