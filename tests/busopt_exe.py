@@ -33,8 +33,9 @@ def run_busopt(*args, cwd=None, timeout: float = 300.0, env=None) -> subprocess.
                           text=True, timeout=timeout, stdin=subprocess.DEVNULL)
 
 
-def interrupt_busopt(*args, when: str, sig=signal.SIGINT, cwd=None, timeout: float = 120.0):
-    """Start ``busopt ARGS...``, send ``sig`` once ``when`` appears on its stderr, wait for it to exit.
+def interrupt_busopt(*args, when: str, sig=signal.SIGINT, cwd=None, timeout: float = 120.0, after: float = 0.0):
+    """Start ``busopt ARGS...``, send ``sig`` ``after`` seconds after ``when`` appears on its stderr,
+    wait for it to exit.
 
     Returns ``(returncode, stderr, seconds from the signal to the exit)``.
     """
@@ -49,6 +50,7 @@ def interrupt_busopt(*args, when: str, sig=signal.SIGINT, cwd=None, timeout: flo
             assert time.monotonic() < deadline, f"{when!r} never appeared on stderr:\n{''.join(lines)}"
         else:
             raise AssertionError(f"busopt ended before {when!r} appeared:\n{''.join(lines)}")
+        time.sleep(after)  # e.g. until the command is inside a CasADi call
         sent = time.monotonic()
         os.kill(proc.pid, sig)
         _, rest = proc.communicate(timeout=timeout)
