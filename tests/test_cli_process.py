@@ -95,7 +95,7 @@ def test_default_output_names_never_collide(tmp_path):
     assert all((tmp_path / "runs" / name / "loads.json").exists() for name in new)
 
 
-@pytest.mark.parametrize("umask", [0o022, 0o027])
+@pytest.mark.parametrize("umask", [0o022, 0o027], ids=["umask022", "umask027"])
 def test_output_folder_and_files_follow_the_umask(tmp_path, umask):
     out = tmp_path / "out"
     previous = os.umask(umask)  # inherited by the child process
