@@ -147,14 +147,14 @@ def test_a_crossing_too_large_to_fit_is_refused_at_once(tmp_path, run, keys):
 
 
 def test_a_speed_scan_too_long_is_refused_at_once(tmp_path):
-    """59,001 scan speeds (0-60 m/s at 1 mm/s): more than the 20,000 allowed, refused before any."""
+    """39,001 scan speeds (1-40 m/s at 1 mm/s): more than the 20,000 allowed, refused before any."""
     config = tmp_path / "run.toml"
-    config.write_text("[speed_limit]\nv_min = 1\nv_max = 60\nscan_step = 0.001\ntolerance = 0.001\n")
+    config.write_text("[speed_limit]\nv_min = 1\nv_max = 40\nscan_step = 0.001\ntolerance = 0.001\n")
     out = tmp_path / "out"
     proc = run_busopt("speed-limit", config, "--out", out, cwd=tmp_path, timeout=60)
     assert proc.returncode == 2, proc.stderr[-2000:]
     line = proc.stderr.strip()
-    assert "\n" not in line and "59,001 speeds" in line and "at most 20,000" in line and "scan_step" in line, line
+    assert "\n" not in line and "39,001 speeds" in line and "at most 20,000" in line and "scan_step" in line, line
     assert _leftovers(out) == []
 
 
