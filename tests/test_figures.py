@@ -341,7 +341,7 @@ def test_crossing_phase_labels_are_all_shown_without_overlap(multi_feature_cross
     first = results[0]
     labels = list(dict.fromkeys(first.phase.tolist()))
     # The short ones (2 m of a 60 m crossing) are what the old figure dropped.
-    assert {"flat", "tail"} < set(labels) and len(labels) >= 7
+    assert {"gap 1-2", "tail"} < set(labels) and len(labels) >= 7
     fig = drawn(draw_crossing(results, "all", title="t"))
     renderer = fig.canvas.get_renderer()
     phase_texts = [t for ax in fig.axes for t in ax.texts if t.get_text() in labels]
