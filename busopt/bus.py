@@ -21,7 +21,13 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-__all__ = ["Bus", "PRESETS", "ParameterError"]
+__all__ = ["Bus", "PRESETS", "ParameterError", "SEAT_END_INSET"]
+
+#: Distance [m] from each end of the body to the centre of its end seat row, for the default seats
+#: (:meth:`Bus.default_seats`): half a seat pitch of 0.8 m (the row pitch of
+#: :func:`busopt.comfort.default_seat_rows`) plus about 0.1 m of end wall. A reasoned figure, not
+#: a standard; it puts the paper's Yutong (0.5 m overhangs) seats over its axles, as the paper has.
+SEAT_END_INSET = 0.5
 
 
 class ParameterError(ValueError):
@@ -71,18 +77,32 @@ class Bus:
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            meta = f.metadata
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ParameterError(f"bus.{f.name} must be a number in {meta['unit']}, got {value!r}")
-            low_ok = value > meta["low"] if meta["low_open"] else value >= meta["low"]
-            if not (math.isfinite(value) and low_ok and value <= meta["high"]):
-                bracket = "(" if meta["low_open"] else "["
-                raise ParameterError(
-                    f"bus.{f.name} = {value!r} {meta['unit']} is outside the allowed range "
-                    f"{bracket}{meta['low']:g}, {meta['high']:g}] ({meta['doc']})"
-                )
-            object.__setattr__(self, f.name, float(value))
+            object.__setattr__(self, f.name, self.check_field(f.name, getattr(self, f.name)))
+
+    @classmethod
+    def check_field(cls, name: str, value, where: str = "bus") -> float:
+        """``value`` of the field ``name`` as a float, or :class:`ParameterError` naming ``where.name``.
+
+        Parameters
+        ----------
+        name : str
+            A field of :class:`Bus` (``mass``, ``k_front``, ...).
+        value
+            The value to check, in the field's SI unit.
+        where : str
+            The section the value came from, for the message (``bus``, ``optimize.load_cases[2]``).
+        """
+        meta = _FIELDS[name].metadata
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(f"{where}.{name} must be a number in {meta['unit']}, got {value!r}")
+        low_ok = value > meta["low"] if meta["low_open"] else value >= meta["low"]
+        if not (math.isfinite(value) and low_ok and value <= meta["high"]):
+            bracket = "(" if meta["low_open"] else "["
+            raise ParameterError(
+                f"{where}.{name} = {value!r} {meta['unit']} is outside the allowed range "
+                f"{bracket}{meta['low']:g}, {meta['high']:g}] ({meta['doc']})"
+            )
+        return float(value)
 
     # -- derived quantities -------------------------------------------------------------------
     @property
@@ -94,6 +114,25 @@ class Bus:
     def body_range(self) -> tuple[float, float]:
         """Allowed seat positions, as distance behind the front axle [m]: (first, last)."""
         return (-self.front_overhang, self.wheelbase + self.rear_overhang)
+
+    def default_seats(self) -> tuple[float, float, float]:
+        """Seats of a run whose config lists none: front-most row, mid-wheelbase, rear-most row [m].
+
+        The end rows sit :data:`SEAT_END_INSET` inside the ends of the body (``body_range``), the
+        middle seat at ``L / 2``: they follow the bus, so every preset and every edited geometry has
+        its default seats on the body. A rigid body's acceleration is linear in the seat position,
+        so the end rows bound every seat between them. On a body shorter than 4 insets the end rows
+        move in by a quarter of its length instead. Rounded to the millimetre (names ``seat@X``).
+
+        Returns
+        -------
+        tuple of float
+            ``(front row, L / 2, rear row)`` in m behind the front axle: 0, 4.5, 9 on the paper's
+            Yutong (its axles, the seats the paper discusses); -2.2, 2.95, 8.8 on ``city-bus-12m``.
+        """
+        first, last = self.body_range
+        inset = min(SEAT_END_INSET, (last - first) / 4)
+        return tuple(round(x, 3) + 0.0 for x in (first + inset, self.wheelbase / 2, last - inset))
 
     def static_axle_masses(self) -> tuple[float, float]:
         """Sprung mass carried by the front and the rear axle at rest [kg]."""
@@ -178,6 +217,8 @@ class Bus:
             c_rear=32_700.0,
         )
 
+
+_FIELDS = {f.name: f for f in dataclasses.fields(Bus)}
 
 PRESETS = {
     "yutong-zk6105": Bus.yutong_zk6105,

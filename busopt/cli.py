@@ -15,7 +15,7 @@ from pathlib import Path
 
 from . import __version__
 from .bus import ParameterError
-from .config import DEFAULT_SEATS, load_config
+from .config import load_config
 from .outputs import default_output_path, output_folder, write_json
 from .comfort import UNITS
 from .simulate import simulate
@@ -33,7 +33,7 @@ def _bus_dict(bus) -> dict:
 
 def _simulate_all(cfg, label: str = "simulating"):
     results = []
-    seats = DEFAULT_SEATS if cfg.seats is None else cfg.seats
+    seats = cfg.seat_positions
     for i, speed in enumerate(cfg.speeds, start=1):
         start = time.perf_counter()
         results.append(
@@ -58,9 +58,14 @@ def _write_outputs(args, command: str, compute, write):
     return out, result
 
 
+def _load(args):
+    """The command's config: its file (if any) with the ``--set`` overrides merged in."""
+    return load_config(args.config, overrides=args.overrides)
+
+
 def _one_road_config(args, command: str):
     """The config of a command that runs on a single road."""
-    cfg = load_config(args.config)
+    cfg = _load(args)
     if len(cfg.routes) > 1:
         raise ParameterError(f"{command} takes one road: use [road], not [[roads]]")
     return cfg
@@ -113,6 +118,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("config", nargs="?", help="TOML run configuration (default: the paper's bus and road)")
         p.add_argument("--out", metavar="DIR", help="output folder, must not exist (default: runs/NAME-TIMESTAMP)")
         p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
+        p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                       help="override one config value, VALUE in TOML (--set bus.mass=14000, "
+                            "--set run.speeds=[5,6]); repeatable")
         p.set_defaults(handler=handler)
         return p
 
@@ -148,14 +156,11 @@ def cmd_comfort(args) -> int:
 
 
 def cmd_optimize(args) -> int:
-    from .optimize import OptimizeSettings, run_optimize, write_optimize_outputs
-    from .speed_limit import SpeedLimitSettings
+    from .optimize import run_optimize, write_optimize_outputs
 
-    cfg = load_config(args.config, extra_sections=("optimize", "speed_limit"))
-    # [speed_limit] sets the speed range and tolerance of objective = "max-speed-limit".
-    speed_limit = SpeedLimitSettings.from_table(cfg.extra.get("speed_limit"))
-    settings = OptimizeSettings.from_table(cfg.extra.get("optimize"), speed_limit)
-    out, result = _write_outputs(args, "optimize", lambda: run_optimize(cfg, settings, progress=_progress),
+    cfg = _load(args)
+    # cfg.optimize carries [speed_limit] too: the speed range and tolerance of "max-speed-limit".
+    out, result = _write_outputs(args, "optimize", lambda: run_optimize(cfg, cfg.optimize, progress=_progress),
                                  write_optimize_outputs)
     if args.json:
         print(json.dumps(result, indent=2))
@@ -170,11 +175,10 @@ def cmd_optimize(args) -> int:
 
 
 def cmd_speed_limit(args) -> int:
-    from .speed_limit import SpeedLimitSettings, run_speed_limit, speed_limit_table, write_speed_limit_outputs
+    from .speed_limit import run_speed_limit, speed_limit_table, write_speed_limit_outputs
 
-    cfg = load_config(args.config, extra_sections=("speed_limit",))
-    settings = SpeedLimitSettings.from_table(cfg.extra.get("speed_limit", {}))
-    out, result = _write_outputs(args, "speed-limit", lambda: run_speed_limit(cfg, settings, progress=_progress),
+    cfg = _load(args)
+    out, result = _write_outputs(args, "speed-limit", lambda: run_speed_limit(cfg, cfg.speed_limit, progress=_progress),
                                  write_speed_limit_outputs)
     if args.json:
         print(json.dumps(result, indent=2))
@@ -200,7 +204,7 @@ def cmd_loads(args) -> int:
     from .loads import axle_load_table, unloading_accelerations
     from .plotting import plot_axle_loads
 
-    cfg = load_config(args.config)
+    cfg = _load(args)
     bus = cfg.bus
     geometry = (bus.mass, bus.cg_to_front_axle, bus.cg_to_rear_axle, bus.cg_height)
     table = axle_load_table(*geometry, list(range(-10, 9)))

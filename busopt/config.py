@@ -1,7 +1,11 @@
 """TOML run configurations: parsed, checked key by key, turned into busopt objects.
 
 Every key a section does not know is an error (a typo never falls back silently to a default).
+Every command reads the same file: each section is checked whichever command runs (a typo in
+``[optimize]`` stops ``busopt simulate`` too), and each command uses the sections it needs.
 Without a file the paper's defaults apply: the Yutong bus on the paper's cosine section.
+``--set section.key=value`` overrides (:func:`parse_override`) are merged into the file's tables
+before any of this, so an error in one names its key like an error in the file.
 """
 
 from __future__ import annotations
@@ -18,7 +22,8 @@ from .models import MODELS
 from .road import Bump, CosineSection, Hump, Profile, Route, Table
 from .simulate import SolverOptions
 
-__all__ = ["ConfigError", "RunConfig", "load_config", "parse_route", "DEFAULT_ROAD"]
+__all__ = ["ConfigError", "RunConfig", "load_config", "parse_route", "parse_override", "apply_overrides",
+           "DEFAULT_ROAD", "SECTIONS"]
 
 
 class ConfigError(ParameterError):
@@ -32,7 +37,8 @@ class ConfigError(ParameterError):
 #: make the section (21.2 m) longer than the wheelbase, as the paper's condition II requires.
 DEFAULT_ROAD = {"type": "cosine-section", "amplitude": 0.03, "wavelength": 10.6, "periods": 2}
 DEFAULT_SPEEDS = (4.0, 6.0, 8.0, 10.0)
-DEFAULT_SEATS = (0.0, 4.5, 9.0)
+#: Every top-level table a config may hold; every command accepts all of them.
+SECTIONS = ("bus", "seats", "road", "roads", "run", "comfort", "speed_limit", "optimize")
 
 _FEATURES = {
     "cosine-section": (CosineSection, {"amplitude", "wavelength", "periods"}),
@@ -52,7 +58,8 @@ class RunConfig:
     bus : Bus
     seats : tuple or None
         Seat positions as written [m behind the front axle]; None when the config has no
-        ``[seats]`` (``simulate`` then uses 0, 4.5, 9 m; ``comfort`` uses seat rows).
+        ``[seats]`` (``simulate``, ``speed-limit`` and ``optimize`` then use
+        :meth:`Bus.default_seats`, see :attr:`seat_positions`; ``comfort`` uses seat rows).
     route : Route
         The road (the first of ``routes``).
     routes : tuple of Route
@@ -66,7 +73,12 @@ class RunConfig:
     criterion : ComfortCriterion
         The ``[comfort]`` section: metric and limit (default peak |a| <= 0.5 m/s^2).
     extra : dict
-        Sections other commands read (``comfort``, ``optimize``, ...), passed through unchecked here.
+        The ``[speed_limit]`` and ``[optimize]`` tables as written (those present).
+    speed_limit : SpeedLimitSettings or None
+        The ``[speed_limit]`` section, checked (defaults when absent); None only when a RunConfig is
+        built by hand.
+    optimize : OptimizeSettings or None
+        The ``[optimize]`` section, checked, with ``speed_limit`` inside it (defaults when absent).
     """
 
     bus: Bus = field(default_factory=Bus.yutong_zk6105)
@@ -79,6 +91,13 @@ class RunConfig:
     options: SolverOptions = SolverOptions()
     criterion: ComfortCriterion = ComfortCriterion()
     extra: dict = field(default_factory=dict)
+    speed_limit: object = None
+    optimize: object = None
+
+    @property
+    def seat_positions(self) -> tuple:
+        """The seats a run reports [m behind the front axle]: ``seats``, else the bus's default seats."""
+        return tuple(self.seats) if self.seats is not None else self.bus.default_seats()
 
 
 def _check_keys(section: str, table: dict, allowed: set) -> None:
@@ -134,20 +153,101 @@ def parse_route(table: dict, base_dir: Path = Path(".")) -> Route:
     return Route.single(_feature("road", table, base_dir), table.get("name", table.get("type")))
 
 
-def load_config(path=None, *, extra_sections: tuple = ()) -> RunConfig:
+def parse_override(text: str) -> tuple[tuple, object]:
+    """One ``--set`` argument ``section.key=value`` as (key path, value).
+
+    The key path is a dotted TOML key of at least two parts (``run.speeds``,
+    ``optimize.nlpsol_options."ipopt.print_level"``); the value is a TOML value (``14000``,
+    ``[5, 6]``, ``"city-bus-12m"``, ``false``). A bare word that is not TOML (``city-bus-12m``, as
+    the shell leaves ``"city-bus-12m"``) is taken as a string; a value that starts like an array,
+    table or string but is not valid TOML is an error.
+
+    Raises
+    ------
+    ConfigError
+        One line quoting the argument.
+    """
+    key, sep, value = text.partition("=")
+    key, value = key.strip(), value.strip()
+    if not sep or not key or not value:
+        raise ConfigError(f"--set {text!r}: expected SECTION.KEY=VALUE, e.g. --set bus.mass=14000")
+    try:
+        tree = tomllib.loads(f"{key} = 0")
+    except tomllib.TOMLDecodeError:
+        raise ConfigError(f"--set {text!r}: {key!r} is not a dotted key such as run.speeds") from None
+    path = []
+    while isinstance(tree, dict):
+        (name, tree), = tree.items()
+        path.append(name)
+    if len(path) < 2:
+        raise ConfigError(f"--set {text!r}: give SECTION.KEY (e.g. run.{key}), not a whole section")
+    try:
+        parsed = tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError as err:
+        if value[0] in "[{\"'" or "\n" in value:
+            raise ConfigError(f"--set {text!r}: {value!r} is not a TOML value ({err})") from None
+        parsed = value
+    return tuple(path), parsed
+
+
+def apply_overrides(data: dict, overrides) -> dict:
+    """``data`` (parsed TOML) with ``--set`` overrides merged in; ``data`` itself is not changed.
+
+    Each override replaces one value (a whole array too: ``run.speeds=[5,6]``), creating the tables
+    on its path. Without ``[road]`` and ``[[roads]]`` a ``road.KEY`` override edits the default road,
+    unless it sets ``road.type`` (a new road). Arrays of tables (``[[roads]]``,
+    ``[[optimize.load_cases]]``) can be replaced only as a whole.
+
+    Parameters
+    ----------
+    data : dict
+    overrides : iterable of str
+        ``section.key=value`` strings (:func:`parse_override`).
+    """
+    parsed = [(parse_override(text), text) for text in overrides]
+    merged = _copy_tables(data)
+    if "road" not in merged and "roads" not in merged:
+        road_paths = [path for (path, _), _ in parsed if path[0] == "road"]
+        if road_paths and ("type",) not in [path[1:] for path in road_paths]:
+            merged["road"] = dict(DEFAULT_ROAD)
+    for (path, value), text in parsed:
+        table = merged
+        for depth, name in enumerate(path[:-1]):
+            table = table.setdefault(name, {})
+            if not isinstance(table, dict):
+                where = ".".join(path[: depth + 1])
+                raise ConfigError(f"--set {text!r}: {where} is not a table, it can only be replaced as a whole")
+        table[path[-1]] = value
+    return merged
+
+
+def _copy_tables(data: dict) -> dict:
+    """A copy of nested tables (the leaves are shared), so that overrides leave the input alone."""
+    return {k: _copy_tables(v) if isinstance(v, dict) else v for k, v in data.items()}
+
+
+def load_config(path=None, *, overrides=()) -> RunConfig:
     """Read a TOML run configuration (or the defaults when ``path`` is None).
+
+    Every section of :data:`SECTIONS` is accepted and checked, whichever command reads the config.
 
     Parameters
     ----------
     path : str or Path, optional
-    extra_sections : tuple of str
-        Section names the calling command reads itself; any other unknown section is an error.
+    overrides : iterable of str
+        ``section.key=value`` strings (the CLI's ``--set``), merged into the file's tables before
+        they are checked (:func:`apply_overrides`).
 
     Raises
     ------
     ConfigError, ParameterError
         With a one-line message naming the key and the problem.
     """
+    # Imported here: both modules import this one's neighbours (simulate, comfort) and the
+    # optimiser's package imports the config module.
+    from .optimize.settings import OptimizeSettings
+    from .speed_limit import SpeedLimitSettings
+
     data, base_dir = {}, Path.cwd()
     if path is not None:
         path = Path(path)
@@ -160,7 +260,12 @@ def load_config(path=None, *, extra_sections: tuple = ()) -> RunConfig:
         except (OSError, UnicodeDecodeError) as err:
             raise ConfigError(f"cannot read config file {str(path)!r}: {err}") from None
         base_dir = path.parent
-    _check_keys("config", data, {"bus", "seats", "road", "roads", "run", "comfort", *extra_sections})
+    data = apply_overrides(data, overrides)
+    _check_keys("config", data, set(SECTIONS))
+    for name in SECTIONS:
+        if name in data and not isinstance(data[name], list if name == "roads" else dict):
+            kind = "an array of tables [[roads]]" if name == "roads" else f"a table [{name}]"
+            raise ConfigError(f"{name} must be {kind}, got {data[name]!r}")
 
     bus = _bus(data.get("bus", {}))
 
@@ -211,5 +316,8 @@ def load_config(path=None, *, extra_sections: tuple = ()) -> RunConfig:
     if model == "paper" and (bus.c_front or bus.c_rear):
         raise ConfigError("run.model = 'paper' has no dampers: set bus.c_front = bus.c_rear = 0 or use 'halfcar'")
     criterion = ComfortCriterion.from_table(data.get("comfort", {}))
-    extra = {name: data[name] for name in extra_sections if name in data}
-    return RunConfig(bus, seats, routes[0], routes, model, speeds, tail, options, criterion, extra)
+    speed_limit = SpeedLimitSettings.from_table(data.get("speed_limit"))
+    optimize = OptimizeSettings.from_table(data.get("optimize"), speed_limit)
+    extra = {name: data[name] for name in ("speed_limit", "optimize") if name in data}
+    return RunConfig(bus, seats, routes[0], routes, model, speeds, tail, options, criterion, extra,
+                     speed_limit, optimize)

@@ -35,6 +35,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .bus import ParameterError
+
 __all__ = [
     "GRAVITY",
     "UnloadingAccelerations",
@@ -50,20 +52,20 @@ __all__ = [
 GRAVITY: float = 9.81
 
 
-def _check(name: str, value: float, *, lower: float, strict: bool) -> float:
+def _check(name: str, value: float, unit: str, *, lower: float, strict: bool) -> float:
     """Validate one scalar parameter and return it as a float.
 
     The message names the field, the value and the allowed range, as the design asks for every
-    user-facing parameter.
+    user-facing parameter. :class:`ParameterError` is a ``ValueError``.
     """
     try:
         number = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
+        raise ParameterError(f"{name} must be a real number in {unit}, got {value!r}") from None
     ok = number > lower if strict else number >= lower
     if not (math.isfinite(number) and ok):
         bound = f"> {lower:g}" if strict else f">= {lower:g}"
-        raise ValueError(f"{name} = {value!r} is outside the allowed range ({bound}, finite)")
+        raise ParameterError(f"{name} = {value!r} {unit} is outside the allowed range ({bound} {unit}, finite)")
     return number
 
 
@@ -71,15 +73,15 @@ def _check_geometry(
     mass: float, b: float, c: float, h: float, g: float
 ) -> tuple[float, float, float, float, float]:
     """Validate the bus parameters shared by every function of this module."""
-    mass = _check("mass", mass, lower=0.0, strict=True)
-    b = _check("cg_to_front_axle", b, lower=0.0, strict=False)
-    c = _check("cg_to_rear_axle", c, lower=0.0, strict=False)
-    h = _check("cg_height", h, lower=0.0, strict=False)
-    g = _check("g", g, lower=0.0, strict=True)
+    mass = _check("mass", mass, "kg", lower=0.0, strict=True)
+    b = _check("cg_to_front_axle", b, "m", lower=0.0, strict=False)
+    c = _check("cg_to_rear_axle", c, "m", lower=0.0, strict=False)
+    h = _check("cg_height", h, "m", lower=0.0, strict=False)
+    g = _check("g", g, "m/s^2", lower=0.0, strict=True)
     if b + c <= 0.0:
         # Both distances zero would mean no wheelbase: the loads are then undefined (0/0).
-        raise ValueError(
-            f"wheelbase cg_to_front_axle + cg_to_rear_axle = {b + c!r} must be > 0"
+        raise ParameterError(
+            f"wheelbase cg_to_front_axle + cg_to_rear_axle = {b + c!r} m must be > 0"
         )
     return mass, b, c, h, g
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -240,6 +241,44 @@ class Table:
         ]
 
 
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+#: A profile column header: a name, then optionally a unit in brackets (``x [m]``, ``y (m)``).
+_HEADER = re.compile(r"^\s*([A-Za-z_]\w*)\s*(?:[\[(]\s*([^\])]*?)\s*[\])])?\s*$")
+
+
+def _profile_columns(where: str, header: list) -> tuple[int, int]:
+    """Indices of the ``x`` and ``y`` columns of a profile's header row (see ``Profile.from_csv``)."""
+    found, extra = {}, []
+    for index, cell in enumerate(header):
+        match = _HEADER.match(cell)
+        name = match.group(1).lower() if match else None
+        if name not in ("x", "y"):
+            extra.append(cell.strip())
+            continue
+        if name in found:
+            raise ParameterError(f"{where}: column {name!r} appears twice in the header")
+        unit = match.group(2)
+        if unit is not None and unit != "m":
+            raise ParameterError(f"{where}: column {cell.strip()!r} is in {unit!r}; profiles are in metres ([m])")
+        found[name] = index
+    if extra:
+        raise ParameterError(
+            f"{where}: unexpected column{'s' if len(extra) > 1 else ''} {', '.join(repr(c) for c in extra)}; "
+            "the header must name exactly the columns x and y (optionally 'x [m]', 'y [m]')"
+        )
+    missing = [name for name in ("x", "y") if name not in found]
+    if missing:
+        raise ParameterError(f"{where}: no column {missing[0]!r} in the header (columns x and y [m] are needed)")
+    return found["x"], found["y"]
+
+
 @dataclass(frozen=True, eq=False)
 class Profile:
     """A measured road profile (x, y) [m], interpolated by a cubic spline (C^2, hence C^1).
@@ -280,23 +319,53 @@ class Profile:
 
     @classmethod
     def from_csv(cls, path) -> "Profile":
-        """Read a CSV of two columns, x [m] and y [m]; a non-numeric first row is a header."""
+        """Read a road profile from a CSV file of positions x [m] and heights y [m].
+
+        With a header row (any non-numeric cell in the first row), columns are found by name, in
+        any order: ``x`` and ``y``, case-insensitive, each optionally with its unit in brackets,
+        which must be metres (``x [m]``, ``y (m)``). Any other column is an error. Without a header
+        the file must have exactly two columns, x then y. Blank lines and lines starting with
+        ``#`` are skipped.
+
+        Raises
+        ------
+        ParameterError
+            One line naming the file and the offending column, row or value.
+        """
         path = Path(path)
+        where = f"road profile {str(path)!r}"
         try:
             with path.open(newline="") as handle:
-                rows = [row for row in csv.reader(handle) if row and not row[0].lstrip().startswith("#")]
+                rows = [(number, row) for number, row in enumerate(csv.reader(handle), start=1)
+                        if any(cell.strip() for cell in row) and not row[0].lstrip().startswith("#")]
         except OSError as err:
-            raise ParameterError(f"cannot read road profile {str(path)!r}: {err.strerror}") from None
-        try:
-            float(rows[0][0])
-        except (ValueError, IndexError):
+            raise ParameterError(f"cannot read {where}: {err.strerror}") from None
+        except (UnicodeDecodeError, csv.Error) as err:
+            raise ParameterError(f"cannot read {where}: {err}") from None
+        if not rows:
+            raise ParameterError(f"{where} has no data rows")
+        header = rows[0][1]
+        if all(_is_number(cell) for cell in header):
+            if len(header) != 2:
+                raise ParameterError(
+                    f"{where} has {len(header)} columns and no header; give exactly two (x, y [m]) "
+                    "or a header row naming the columns x and y"
+                )
+            columns = (0, 1)
+        else:
+            columns = _profile_columns(where, header)
             rows = rows[1:]
-        try:
-            data = np.array([[float(row[0]), float(row[1])] for row in rows])
-        except (ValueError, IndexError):
-            raise ParameterError(f"road profile {str(path)!r} must have two numeric columns x, y [m]") from None
+        data = np.empty((len(rows), 2))
+        for i, (number, row) in enumerate(rows):
+            if len(row) != len(header):
+                raise ParameterError(f"{where}, line {number}: {len(row)} values, expected {len(header)}")
+            for j, column in enumerate(columns):
+                cell = row[column].strip()
+                if not _is_number(cell):
+                    raise ParameterError(f"{where}, line {number}: {cell!r} is not a number [m]")
+                data[i, j] = float(cell)
         if data.size == 0:
-            raise ParameterError(f"road profile {str(path)!r} has no data rows")
+            raise ParameterError(f"{where} has no data rows")
         return cls(data[:, 0], data[:, 1], name=path.name)
 
     @property

@@ -92,18 +92,33 @@ _FILTER_SCALE = 1e4
 _INTEGRAL_SCALE = 1e4
 
 
+#: Allowed range (low, high, unit) of every numeric :class:`SolverOptions` field.
+SOLVER_RANGES = {
+    "reltol": (1e-14, 1e-3, ""),
+    "abstol": (1e-16, 1e-5, ""),  # in the states' units, m and m/s
+    "sample_spacing": (1e-3, math.inf, "m"),  # a long spacing leaves min_samples per phase
+    "min_samples": (3, 100_000, ""),
+}
+
+
 @dataclass(frozen=True)
 class SolverOptions:
-    """Integrator and output-grid settings.
+    """Integrator and output-grid settings, each checked against :data:`SOLVER_RANGES`.
 
     Parameters
     ----------
     reltol, abstol : float
         CVODES relative and absolute tolerances (absolute in the state's units, m and m/s).
+        reltol in [1e-14, 1e-3], abstol in [1e-16, 1e-5]: outside them the results are wrong
+        without any warning (paper bus, 8 m/s, front-axle peak 2.425 m/s^2 at the defaults:
+        reltol 1e-3 gives 2.445 (+0.8 %), 1e-2 gives 2.546; abstol 1e-5 gives 2.438 (+0.5 %),
+        1e-3 gives 2.140), or below the floor of double precision.
     sample_spacing : float
-        Largest distance between output samples [m] of front-wheel travel.
+        Largest distance between output samples [m] of front-wheel travel, at least 0.001 m
+        (1 mm already takes 7x the time of the default). No upper limit: the peaks are refined
+        between samples (1 m moved them by 2e-5 relative) and ``min_samples`` still holds.
     min_samples : int
-        Fewest output samples per phase (end points included).
+        Fewest output samples per phase (end points included), in [3, 100 000].
     method : {"adams", "bdf"}
         CVODES multistep method of the unweighted crossing: Adams (default) suits the smooth,
         lightly damped bus dynamics and takes about half the time of BDF at the same tolerance.
@@ -119,12 +134,17 @@ class SolverOptions:
     method: str = "adams"
 
     def __post_init__(self):
-        for name in ("reltol", "abstol", "sample_spacing"):
+        for name, (low, high, unit) in SOLVER_RANGES.items():
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ParameterError(f"run.{name} = {value!r} must be a positive number")
-        if not (isinstance(self.min_samples, int) and self.min_samples >= 3):
-            raise ParameterError(f"run.min_samples = {self.min_samples!r} must be a whole number >= 3")
+            whole = name == "min_samples"
+            kind = (int,) if whole else (int, float)
+            if isinstance(value, bool) or not isinstance(value, kind) or not math.isfinite(value):
+                what = "a whole number" if whole else f"a number{' in ' + unit if unit else ''}"
+                raise ParameterError(f"run.{name} must be {what}, got {value!r}")
+            if not low <= value <= high:
+                raise ParameterError(
+                    f"run.{name} = {value!r}{' ' + unit if unit else ''} is outside the allowed range [{low:g}, {high:g}]"
+                )
         if self.method not in ("adams", "bdf"):
             raise ParameterError(f"run.method = {self.method!r}; allowed values are adams, bdf")
 

@@ -45,7 +45,6 @@ import numpy as np
 
 from .bus import ParameterError
 from .comfort import ComfortCriterion
-from .config import DEFAULT_SEATS
 from .models.common import parameter_vector
 from .comfort import crossing_comfort_function
 from .simulate import OUTPUT_ROW, crossing_function, crossing_inputs, hermite_peak, plan_phases, seat_name
@@ -81,6 +80,8 @@ SCAN_RELTOL = 1e-6
 #: m/s^2; within 0.4 % from 0.1 m/s^2 up).
 SPEED_SCAN_RELTOL = {"peak": 1e-5, "weighted_rms": 1e-6, "vdv": 1e-6}
 SPEED_SCAN_SPACING, SPEED_SCAN_MIN_SAMPLES = 0.2, 11
+#: Smallest ``speed_limit.scan_step`` and ``speed_limit.tolerance`` [m/s] a config may ask for.
+MIN_SCAN_STEP, MIN_TOLERANCE = 1e-3, 1e-9
 
 
 def scan_options(options, reltol: float):
@@ -154,15 +155,16 @@ class SpeedLimitSettings:
         crossing, :func:`busopt.comfort.crossing_comfort_function`, about 3-4x the cost).
     seats : tuple of float or None
         Seats [m behind the front axle] the criterion takes the maximum over; default all the
-        config's seats.
+        config's seats (``[seats]``, else the bus's :meth:`~busopt.bus.Bus.default_seats`).
     v_min, v_max : float
         Speed range [m/s] (defaults 1 and 20 m/s, i.e. 3.6 to 72 km/h). ``v_min`` is the slowest
         speed a limit may be posted for; it must itself be comfortable for a limit to exist.
     scan_step : float
-        Spacing of the batch scan [m/s] (default 0.25). Bands or gaps narrower than this can be
-        missed.
+        Spacing of the batch scan [m/s] (default 0.25), at least :data:`MIN_SCAN_STEP`. Bands or
+        gaps narrower than this can be missed.
     tolerance : float
-        Width [m/s] to which every band edge is located (default 0.01).
+        Width [m/s] to which every band edge is located (default 0.01), in
+        [:data:`MIN_TOLERANCE`, ``scan_step``].
     max_iterations : int
         Root-finding steps per crossing at most (default 60).
     """
@@ -190,6 +192,11 @@ class SpeedLimitSettings:
             raise ParameterError(f"speed_limit.v_min = {self.v_min:g} m/s must be below v_max = {self.v_max:g} m/s")
         _number(s, "scan_step", self.scan_step, "m/s", positive=True)
         _number(s, "tolerance", self.tolerance, "m/s", positive=True)
+        # Below these the scan grows past ~20 000 speeds, or the bracket past what the
+        # criterion's own accuracy (reltol 1e-10) can locate.
+        for key, low in (("scan_step", MIN_SCAN_STEP), ("tolerance", MIN_TOLERANCE)):
+            if getattr(self, key) < low:
+                raise ParameterError(f"speed_limit.{key} = {getattr(self, key)!r} m/s must be >= {low:g} m/s")
         if self.tolerance > self.scan_step:
             raise ParameterError(
                 f"speed_limit.tolerance = {self.tolerance:g} m/s must not exceed scan_step = {self.scan_step:g} m/s"
@@ -577,8 +584,9 @@ def comfort_bands(crossing: Crossing, buses: list, seats, settings: SpeedLimitSe
 
 
 def _criterion_seats(cfg, seats) -> tuple:
+    """``speed_limit.seats``, else the config's seats (:attr:`RunConfig.seat_positions`)."""
     if seats is None:
-        seats = tuple(cfg.seats) if cfg.seats is not None else DEFAULT_SEATS
+        seats = cfg.seat_positions
     if not seats:
         raise ParameterError("speed_limit needs at least one seat: set [seats] positions or speed_limit.seats")
     first, last = cfg.bus.body_range

@@ -10,7 +10,6 @@ import casadi as ca
 import numpy as np
 
 from ..bus import ParameterError
-from ..config import DEFAULT_SEATS
 from ..loads import GRAVITY
 from ..models.common import parameter_vector
 from ..simulate import hermite_peak, seat_name
@@ -92,7 +91,7 @@ class Problem:
         bus = cfg.bus
         self.L = bus.wheelbase
         first, last = bus.body_range
-        seats = tuple(cfg.seats) if cfg.seats is not None else DEFAULT_SEATS
+        seats = cfg.seat_positions
         self.max_speed = settings.objective == "max-speed-limit"
         sl = settings.speed_limit
         self.criterion = sl.criterion(cfg) if self.max_speed else cfg.criterion

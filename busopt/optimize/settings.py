@@ -2,13 +2,24 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import os
+import re
+import sys
+import tempfile
 from dataclasses import dataclass, field
 
 from ..bus import Bus, ParameterError
 from ..speed_limit import SpeedLimitSettings, _check_keys, _number, _seats
 
 OBJECTIVES = ("peak", "comfort", "max-speed-limit")
+#: Allowed ranges [low, high] of the unitless tolerances of ``[optimize]``.
+TOLERANCE_RANGES = {
+    "tol": (1e-14, 1e-2),  # IPOPT's tol (scaled NLP error)
+    "nlp_reltol": (1e-14, 1e-3),  # the range of run.reltol (busopt.simulate.SOLVER_RANGES)
+    "constraint_tolerance": (0.0, 0.1),  # relative excess of a refined value over its bound
+}
 _LOAD_FIELDS = ("mass", "pitch_inertia", "cg_to_front_axle", "cg_to_rear_axle", "cg_height")
 
 
@@ -35,6 +46,55 @@ class LoadCase:
                 f"(got {changed.wheelbase:g} m); move the CG with cg_to_front_axle and cg_to_rear_axle together"
             )
         return changed
+
+
+#: The options every busopt NLP sets (busopt.optimize.nlp), so that a check builds quietly.
+_QUIET = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"}
+
+
+def check_nlpsol_options(options: dict) -> None:
+    """Raise :class:`ParameterError` naming ``optimize.nlpsol_options.KEY`` for an option that
+    ``casadi.nlpsol(..., "ipopt", ...)`` rejects (unknown key, wrong type, value IPOPT refuses).
+
+    Each option is tried alone on a one-variable NLP (construction only, about a millisecond), so
+    the run's NLPs, built later in worker threads, never meet a bad option. What IPOPT prints
+    about a refused value goes into the message instead of stdout.
+    """
+    import casadi as ca
+
+    x = ca.MX.sym("x")
+    for key, value in options.items():
+        with _captured_stdout() as printed:
+            try:
+                ca.nlpsol("busopt_option_check", "ipopt", {"x": x, "f": x * x}, {**_QUIET, key: value})
+                continue
+            except RuntimeError as err:
+                reason = _casadi_reason(str(err))
+            said = " ".join(line.strip() for line in printed().splitlines() if line.strip().startswith("Setting"))
+        raise ParameterError(f"optimize.nlpsol_options.{key} = {value!r} is refused by casadi.nlpsol (ipopt): "
+                             f"{said or reason}")
+
+
+def _casadi_reason(message: str) -> str:
+    """The informative part of a CasADi error: its lines without source locations and wrappers."""
+    lines = [re.sub(r"^.*?\.cpp:\d+:\s*", "", line).strip() for line in message.splitlines()]
+    noise = ("Error calling", "Did you mean", ">", "Use print_options", "Assertion")
+    lines = [line for line in lines if line and not line.startswith(noise)]
+    return " ".join(lines[:2]) or message.strip().splitlines()[0]
+
+
+@contextlib.contextmanager
+def _captured_stdout():
+    """Capture what C code prints on file descriptor 1 (IPOPT's messages); yields a reader."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    with tempfile.TemporaryFile(mode="w+") as sink:
+        os.dup2(sink.fileno(), 1)
+        try:
+            yield lambda: (sink.seek(0), sink.read())[1]
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
 
 
 def _pair(section, key, value, unit, *, positive=False, nonnegative=False):
@@ -70,7 +130,7 @@ class OptimizeSettings:
         the criterion, speed range and tolerance being those of ``busopt speed-limit``.
     objective_seat : float or None
         Seat of the ``peak`` objective [m behind the front axle]; default the rear-most listed seat
-        (the config's ``[seats]``, else 0, 4.5 and 9 m as ``simulate``).
+        (the config's ``[seats]``, else :meth:`Bus.default_seats` as ``simulate``).
     comfort_constraint : bool
         Impose the config's comfort criterion (``[comfort]`` metric and limit, default peak
         ``|a| <= 0.5 m/s^2``) at every comfort seat in every scenario (default false). Off by
@@ -200,11 +260,13 @@ class OptimizeSettings:
         _whole(s, "max_iter", self.max_iter, 1)
         if self.starts == 0 and not self.start_from_bus:
             raise ParameterError("optimize.starts = 0 with start_from_bus = false leaves IPOPT no start")
-        _number(s, "tol", self.tol, "", positive=True)
-        _number(s, "nlp_reltol", self.nlp_reltol, "", positive=True)
-        _number(s, "constraint_tolerance", self.constraint_tolerance, "", nonnegative=True)
+        for key, (low, high) in TOLERANCE_RANGES.items():
+            value = _number(s, key, getattr(self, key), "")
+            if not low <= value <= high:
+                raise ParameterError(f"optimize.{key} = {value!r} is outside the allowed range [{low:g}, {high:g}]")
         if not isinstance(self.nlpsol_options, dict):
             raise ParameterError(f"optimize.nlpsol_options must be a table of casadi options, got {self.nlpsol_options!r}")
+        check_nlpsol_options(self.nlpsol_options)
         loads = []
         for case in self.load_cases:
             if not isinstance(case, LoadCase):
@@ -242,7 +304,7 @@ class OptimizeSettings:
                 raise ParameterError(f"{where} must be a table with name and bus mass fields")
             _check_keys(where, case, {"name", *_LOAD_FIELDS})
             name = case.get("name", f"load {i}")
-            changes = tuple((k, _number(where, k, v, "SI units", positive=True)) for k, v in case.items() if k != "name")
+            changes = tuple((k, Bus.check_field(k, v, where)) for k, v in case.items() if k != "name")
             parsed.append(LoadCase(str(name), changes))
         table["load_cases"] = tuple(parsed)
         return cls(**table, speed_limit=speed_limit or SpeedLimitSettings())
