@@ -19,8 +19,10 @@ from pathlib import Path
 from .bus import Bus, ParameterError
 from .comfort import ComfortCriterion
 from .models import MODELS
+from .optimize.settings import OptimizeSettings
 from .road import Bump, CosineSection, Hump, Profile, Route, Table
 from .simulate import SolverOptions
+from .speed_limit import SpeedLimitSettings
 
 __all__ = ["ConfigError", "RunConfig", "load_config", "parse_route", "parse_override", "apply_overrides",
            "DEFAULT_ROAD", "SECTIONS"]
@@ -91,8 +93,8 @@ class RunConfig:
     options: SolverOptions = SolverOptions()
     criterion: ComfortCriterion = ComfortCriterion()
     extra: dict = field(default_factory=dict)
-    speed_limit: object = None
-    optimize: object = None
+    speed_limit: SpeedLimitSettings | None = None
+    optimize: OptimizeSettings | None = None
 
     @property
     def seat_positions(self) -> tuple:
@@ -169,7 +171,7 @@ def parse_override(text: str) -> tuple[tuple, object]:
     """
     key, sep, value = text.partition("=")
     key, value = key.strip(), value.strip()
-    if not sep or not key or not value:
+    if not sep or not key or not value or "\n" in text:
         raise ConfigError(f"--set {text!r}: expected SECTION.KEY=VALUE, e.g. --set bus.mass=14000")
     try:
         tree = tomllib.loads(f"{key} = 0")
@@ -184,7 +186,7 @@ def parse_override(text: str) -> tuple[tuple, object]:
     try:
         parsed = tomllib.loads(f"v = {value}")["v"]
     except tomllib.TOMLDecodeError as err:
-        if value[0] in "[{\"'" or "\n" in value:
+        if value[0] in "[{\"'":
             raise ConfigError(f"--set {text!r}: {value!r} is not a TOML value ({err})") from None
         parsed = value
     return tuple(path), parsed
@@ -195,7 +197,7 @@ def apply_overrides(data: dict, overrides) -> dict:
 
     Each override replaces one value (a whole array too: ``run.speeds=[5,6]``), creating the tables
     on its path. Without ``[road]`` and ``[[roads]]`` a ``road.KEY`` override edits the default road,
-    unless it sets ``road.type`` (a new road). Arrays of tables (``[[roads]]``,
+    unless it sets ``road.type`` or ``road.features`` (a new road). Arrays of tables (``[[roads]]``,
     ``[[optimize.load_cases]]``) can be replaced only as a whole.
 
     Parameters
@@ -207,8 +209,8 @@ def apply_overrides(data: dict, overrides) -> dict:
     parsed = [(parse_override(text), text) for text in overrides]
     merged = _copy_tables(data)
     if "road" not in merged and "roads" not in merged:
-        road_paths = [path for (path, _), _ in parsed if path[0] == "road"]
-        if road_paths and ("type",) not in [path[1:] for path in road_paths]:
+        road_keys = {path[1] for (path, _), _ in parsed if path[0] == "road"}
+        if road_keys and not road_keys & {"type", "features"}:
             merged["road"] = dict(DEFAULT_ROAD)
     for (path, value), text in parsed:
         table = merged
@@ -243,11 +245,6 @@ def load_config(path=None, *, overrides=()) -> RunConfig:
     ConfigError, ParameterError
         With a one-line message naming the key and the problem.
     """
-    # Imported here: both modules import this one's neighbours (simulate, comfort) and the
-    # optimiser's package imports the config module.
-    from .optimize.settings import OptimizeSettings
-    from .speed_limit import SpeedLimitSettings
-
     data, base_dir = {}, Path.cwd()
     if path is not None:
         path = Path(path)
@@ -284,6 +281,9 @@ def load_config(path=None, *, overrides=()) -> RunConfig:
     if "roads" in data:
         if not isinstance(data["roads"], list) or not data["roads"]:
             raise ConfigError("[[roads]] must be a non-empty array of road tables")
+        for i, table in enumerate(data["roads"], start=1):
+            if not isinstance(table, dict):
+                raise ConfigError(f"roads[{i}] must be a road table ([[roads]]), got {table!r}")
         routes = tuple(parse_route(table, base_dir) for table in data["roads"])
     else:
         routes = (parse_route(data.get("road", DEFAULT_ROAD), base_dir),)

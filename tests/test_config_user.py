@@ -293,6 +293,8 @@ def test_set_edits_the_default_road_and_replaces_it_with_a_type():
     assert load_config(overrides=["road.amplitude=0.05"]).route.features[0][1].amplitude == 0.05
     bump = load_config(overrides=["road.type='bump'", "road.height=0.04", "road.length=1.5"]).route.features[0][1]
     assert (type(bump).__name__, bump.height) == ("Bump", 0.04)
+    features = load_config(overrides=['road.features=[{type = "bump", height = 0.02, length = 1.0}]']).route.features
+    assert [(pos, type(f).__name__) for pos, f in features] == [(0.0, "Bump")]
 
 
 def test_set_reaches_deeper_keys_and_leaves_the_file_data_alone():
@@ -340,6 +342,11 @@ def test_set_into_an_array_of_tables_is_named(tmp_path):
     cfg = _write(tmp_path, '[[roads]]\nname = "a"\ntype = "bump"\nheight = 0.05\nlength = 2.0\n')
     proc = run_busopt("loads", cfg, "--set", "roads.height=0.1", "--out", tmp_path / "out", cwd=tmp_path)
     _one_line_error(proc, "roads is not a table, it can only be replaced as a whole")
+
+
+def test_roads_that_are_not_tables_are_named(tmp_path):
+    proc = run_busopt("loads", _write(tmp_path, "roads = [1]\n"), "--out", tmp_path / "out", cwd=tmp_path)
+    _one_line_error(proc, "roads[1] must be a road table ([[roads]]), got 1")
 
 
 def test_study_paper_takes_no_set(tmp_path):

@@ -331,7 +331,7 @@ def test_sag_limits_that_exclude_the_stiffness_bounds_are_a_parameter_error():
         ({"stiffness": 1}, "unknown key optimize.stiffness; allowed keys are"),
         ({"scan_points": 1}, "optimize.scan_points = 1 must be a whole number >= 2"),
         ({"free_damping": "yes"}, "optimize.free_damping = 'yes' must be true or false"),
-        ({"load_cases": [{"name": "x", "mass": -3}]}, "optimize.load_cases[1].mass = -3 SI units must be > 0"),
+        ({"load_cases": [{"name": "x", "mass": -3}]}, "optimize.load_cases[1].mass = -3 kg is outside the allowed range (0, 1e+06]"),
         ({"load_cases": [{"name": "x", "wheels": 6}]}, "unknown key optimize.load_cases[1].wheels"),
     ],
 )

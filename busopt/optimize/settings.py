@@ -11,7 +11,7 @@ import tempfile
 from dataclasses import dataclass, field
 
 from ..bus import Bus, ParameterError
-from ..speed_limit import SpeedLimitSettings, _check_keys, _number, _seats
+from ..speed_limit import BUILD_LOCK, SpeedLimitSettings, _check_keys, _number, _seats
 
 OBJECTIVES = ("peak", "comfort", "max-speed-limit")
 #: Allowed ranges [low, high] of the unitless tolerances of ``[optimize]``.
@@ -56,7 +56,7 @@ def check_nlpsol_options(options: dict) -> None:
     """Raise :class:`ParameterError` naming ``optimize.nlpsol_options.KEY`` for an option that
     ``casadi.nlpsol(..., "ipopt", ...)`` rejects (unknown key, wrong type, value IPOPT refuses).
 
-    Each option is tried alone on a one-variable NLP (construction only, about a millisecond), so
+    Each option is tried alone on a one-variable NLP (construction only, ~8 ms measured), so
     the run's NLPs, built later in worker threads, never meet a bad option. What IPOPT prints
     about a refused value goes into the message instead of stdout.
     """
@@ -64,7 +64,7 @@ def check_nlpsol_options(options: dict) -> None:
 
     x = ca.MX.sym("x")
     for key, value in options.items():
-        with _captured_stdout() as printed:
+        with BUILD_LOCK, _captured_stdout() as printed:
             try:
                 ca.nlpsol("busopt_option_check", "ipopt", {"x": x, "f": x * x}, {**_QUIET, key: value})
                 continue
