@@ -6,6 +6,7 @@ shares no code with what it is compared against.
 
 from __future__ import annotations
 
+import gc
 import time
 
 import numpy as np
@@ -19,6 +20,29 @@ def time_calls(fn, n: int | None, seconds: float = 0.0) -> list[float]:
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
+    return times
+
+
+def time_interleaved(calls: dict, repeats: int | None, budget: float, blocks: int) -> dict:
+    """Wall times of each of ``calls`` (name -> function), timed in ``blocks`` interleaved rounds.
+
+    Interleaved, so that a slow spell of the (shared) machine hits every call alike: ``repeats``
+    calls of each in all (split over the blocks), or (``repeats`` None) about ``budget`` seconds of
+    each, a share per block. The garbage collector is off while timing.
+    """
+    times = {name: [] for name in calls}
+    gc.collect()
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for k in range(blocks):
+            for name, fn in calls.items():
+                n = None if repeats is None else repeats * (k + 1) // blocks - repeats * k // blocks
+                if n != 0:
+                    times[name] += time_calls(fn, n, budget / blocks)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
     return times
 
 

@@ -52,7 +52,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import gc
 import json
 import math
 import sys
@@ -70,7 +69,7 @@ from scipy.integrate import solve_ivp  # noqa: E402
 from busopt.bus import Bus  # noqa: E402
 from busopt.road import CosineSection, Route  # noqa: E402
 from busopt.simulate import simulate  # noqa: E402
-from baseline import hermite_peak, time_calls  # noqa: E402
+from baseline import hermite_peak, time_interleaved  # noqa: E402
 from exact import exact_halfcar, exact_peaks  # noqa: E402
 
 H, S, PERIODS, TAIL, SPEED = 0.03, 10.6, 2, 20.0, 8.0
@@ -164,8 +163,9 @@ def phase_layout(L: float):
             ("III", ell, ell + L, False, True), ("tail", ell + L, ell + L + TAIL, False, False)]
 
 
-def make_scipy(bus: Bus, method: str, grid: list[int]):
-    """A solve function for solve_ivp ``method`` on the grid (samples per phase), and its peaks."""
+def make_scipy(bus: Bus, method: str, grid: list[int], rtol: float = RTOL, atol: float = ATOL):
+    """A solve function for solve_ivp ``method`` on the grid (samples per phase) at ``rtol`` and
+    ``atol`` (state units, m and m/s), its peak function, and its stats (RHS calls)."""
     car = HalfCar(bus)
     phases = [(label, x0 / SPEED, x1 / SPEED, fo, ro, car.rhs(fo, ro), n)
               for (label, x0, x1, fo, ro), n in zip(phase_layout(car.L), grid)]
@@ -177,7 +177,7 @@ def make_scipy(bus: Bus, method: str, grid: list[int]):
         nfev = 0
         for label, t0, t1, fo, ro, f, n in phases:
             t_eval = np.linspace(t0, t1, n)
-            sol = solve_ivp(f, (t0, t1), X0, method=method, t_eval=t_eval, rtol=RTOL, atol=ATOL)
+            sol = solve_ivp(f, (t0, t1), X0, method=method, t_eval=t_eval, rtol=rtol, atol=atol)
             if not sol.success:
                 raise RuntimeError(f"solve_ivp {method} failed in phase {label}: {sol.message}")
             nfev += sol.nfev
@@ -202,6 +202,17 @@ def exact_args(bus: Bus) -> dict:
     return dict(m=bus.mass, I=bus.pitch_inertia, b=bus.cg_to_front_axle, c=bus.cg_to_rear_axle,
                 k_f=bus.k_front, k_r=bus.k_rear, c_f=bus.c_front, c_r=bus.c_rear,
                 h=H, s=S, section_length=PERIODS * S, v=SPEED, tail=TAIL)
+
+
+def relative_peak_errors(got: dict, reference: dict) -> dict:
+    """``"point quantity window"`` -> |got - reference| / |reference| (absolute where the reference is 0)."""
+    return {f"{p} {q} {w}": abs(got[(p, q, w)] - ref) / abs(ref) if ref else abs(got[(p, q, w)])
+            for (p, q, w), ref in reference.items()}
+
+
+def busopt_peaks(result, windows) -> dict:
+    """(point, quantity, window) -> peak of a busopt ``SimulationResult`` (Hermite-refined)."""
+    return {(p, q, w): result.peak(p, q, w) for p in POINTS for q in QUANTITIES for w in windows}
 
 
 def peaks_of_exact(res, windows) -> dict:
@@ -232,8 +243,7 @@ def run_case(name: str, bus: Bus, repeats: int | None, budget: float, blocks: in
 
     n_exact = max(grid)
     solvers = {
-        "busopt": (run_busopt, lambda r: {(p, q, w): r.peak(p, q, w) for p in POINTS for q in QUANTITIES
-                                          for w in windows}, {}),
+        "busopt": (run_busopt, lambda r: busopt_peaks(r, windows), {}),
         "LSODA": make_scipy(bus, "LSODA", grid),
         "RK45": make_scipy(bus, "RK45", grid),
         "exact": (lambda: exact_halfcar(**exact_args(bus), n_per_phase=n_exact),
@@ -244,25 +254,8 @@ def run_case(name: str, bus: Bus, repeats: int | None, budget: float, blocks: in
     errors = {}
     for method, (solve, peaks, _) in solvers.items():
         got = peaks(solve())
-        errors[method] = {
-            f"{p} {q} {w}": abs(got[(p, q, w)] - ref) / abs(ref) if ref else abs(got[(p, q, w)])
-            for (p, q, w), ref in reference.items()
-        }
-    times = {m: [] for m in solvers}
-    gc.collect()
-    gc_was_enabled = gc.isenabled()
-    gc.disable()
-    try:
-        # Interleaved blocks, so that a slow spell of the (shared) machine hits every method alike;
-        # a fixed count per method with --repeats, else a share of the time budget per block.
-        for k in range(blocks):
-            for m, (solve, _, _) in solvers.items():
-                n = None if repeats is None else repeats * (k + 1) // blocks - repeats * k // blocks
-                if n != 0:
-                    times[m] += time_calls(solve, n, budget / blocks)
-    finally:
-        if gc_was_enabled:
-            gc.enable()
+        errors[method] = relative_peak_errors(got, reference)
+    times = time_interleaved({m: solve for m, (solve, _, _) in solvers.items()}, repeats, budget, blocks)
 
     medians = {m: float(np.median(times[m])) for m in solvers}
     methods = {}

@@ -3,7 +3,7 @@
 import math
 
 import pytest
-from conftest import run_benchmark_quick
+from conftest import ROOT, run_benchmark_quick
 
 
 @pytest.fixture(scope="module")
@@ -35,3 +35,87 @@ def test_bench_simulate_peak_errors_are_finite_and_busopt_within_1e_6(bench_simu
         assert case["methods"]["busopt"]["worst_rel_peak_error"] <= 1e-6, case["case"]
         # the exact solution on a coarser grid against itself on the reference grid
         assert case["methods"]["exact"]["worst_rel_peak_error"] <= 1e-10, case["case"]
+
+
+# -- work-precision diagram (bench_work_precision.py) ---------------------------------------------
+
+WORK_PRECISION_METHODS = ["busopt Adams", "busopt BDF", "LSODA", "DOP853", "RK45"]
+ERROR_MEASURES = ("worst_rel_peak_error", "worst_rel_integration_error")
+
+
+@pytest.fixture(scope="module")
+def bench_work_precision():
+    return run_benchmark_quick("bench_work_precision.py")
+
+
+def test_bench_work_precision_sweeps_every_method_on_both_cases(bench_work_precision):
+    cases = bench_work_precision["cases"]
+    assert [c["case"] for c in cases] == ["city-bus-12m (damped)", "yutong-zk6105 (undamped)"]
+    assert bench_work_precision["goal"] == "busopt at least 10x faster than LSODA at equal peak error (1e-6 and 1e-8)"
+    for case in cases:
+        assert list(case["methods"]) == WORK_PRECISION_METHODS
+        assert list(case["samples_per_phase"]) == ["I", "II", "III", "tail"]
+        for method, points in case["methods"].items():
+            assert len(points) >= 3, method
+            tols = [p["reltol"] for p in points]
+            assert tols == sorted(tols, reverse=True) and len(set(tols)) == len(tols), method  # loosest first
+            for p in points:
+                assert p["abstol"] == pytest.approx(p["reltol"] * 1e-2), method
+                assert p["repeats"] >= 1 and math.isfinite(p["median_ms"]) and p["median_ms"] > 0, method
+                assert p["min_ms"] <= p["median_ms"], method
+        assert isinstance(case["pass"], bool)
+
+
+def test_bench_work_precision_errors_fall_as_the_tolerance_tightens(bench_work_precision):
+    for case in bench_work_precision["cases"]:
+        floor = case["hermite_floor"]["worst_rel_peak_error"]
+        # the Hermite pass on the 0.05 m grid, against the continuous peaks: small but not zero
+        assert 1e-11 < floor < 1e-7, case["case"]
+        for method, points in case["methods"].items():
+            for measure in ERROR_MEASURES:
+                errors = [p[measure] for p in points]
+                assert all(math.isfinite(e) and e > 0 for e in errors), (case["case"], method, measure)
+            # against the exact solution on the same grid the error is the integrator's alone: it
+            # must fall at every 100x tighter tolerance
+            integration = [p["worst_rel_integration_error"] for p in points]
+            assert all(b < a for a, b in zip(integration, integration[1:])), (case["case"], method, integration)
+            # against the continuous peaks it must fall too, until it meets the grid's own floor
+            peak = [p["worst_rel_peak_error"] for p in points if p["worst_rel_peak_error"] > 2 * floor]
+            assert len(peak) >= 2, (case["case"], method)
+            assert all(b < a for a, b in zip(peak, peak[1:])), (case["case"], method, peak)
+            # loose tolerances are really loose, and the tightest reach well below 1e-6
+            assert points[0]["worst_rel_peak_error"] > 1e-6 and points[-1]["worst_rel_peak_error"] < 1e-6
+
+
+def _bracket(points, measure, target):
+    """The two points either side of ``target`` error, loosest first (the first to reach it last)."""
+    k = next(k for k, p in enumerate(points) if p[measure] <= target)
+    return points[k - 1], points[k]
+
+
+def test_bench_work_precision_equal_error_times_interpolate_between_bracketing_tolerances(bench_work_precision):
+    for case in bench_work_precision["cases"]:
+        for key, measure in (("at_error", "worst_rel_peak_error"),
+                             ("at_integration_error", "worst_rel_integration_error")):
+            at = case[key]["1e-06"]
+            for method in ("busopt Adams", "LSODA"):
+                loose, tight = _bracket(case["methods"][method], measure, 1e-6)
+                assert loose[measure] > 1e-6 >= tight[measure]
+                t = at["time_ms"][method]
+                lo, hi = sorted([loose["median_ms"], tight["median_ms"]])
+                assert lo * (1 - 1e-12) <= t <= hi * (1 + 1e-12), (case["case"], key, method)
+            ratio = at["lsoda_over_busopt_adams"]
+            assert math.isfinite(ratio) and ratio > 0, (case["case"], key)
+            assert ratio == pytest.approx(at["time_ms"]["LSODA"] / at["time_ms"]["busopt Adams"])
+
+
+def test_bench_work_precision_plot_is_written(bench_work_precision, tmp_path):
+    import sys
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from bench_work_precision import plot_work_precision
+
+    path = plot_work_precision(bench_work_precision, tmp_path / "diagram" / "wp.png")
+    assert path == tmp_path / "diagram" / "wp.png"
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
