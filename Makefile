@@ -23,6 +23,7 @@ test-all: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(PY) benchmarks/bench_simulate.py
+	$(PY) benchmarks/bench_work_precision.py --save runs/bench/work_precision.json
 
 clean:
 	rm -rf $(VENV) build *.egg-info
