@@ -9,6 +9,13 @@ damped; yutong-zk6105, undamped); error = the worst relative error of the 20 Her
 (front/rear axle |acceleration| and |deflection|, whole crossing and per phase) against
 ``tests/exact.py`` (matrix exponential, 2001 samples per phase).
 
+That error has a floor common to every method: the cubic Hermite pass through exact values and
+slopes on busopt's 0.05 m grid is itself off by 8.9e-9 (city bus) and 7.3e-9 (Yutong) from the
+continuous peaks, so every curve turns vertical there and 1e-8 lies just above it. A second
+measure removes the floor: the same peaks against the exact solution sampled on the same grid and
+refined by the same Hermite pass ("integration error"; it goes down to ~1e-12). Both are
+reported, with equal-error ratios for each; the diagram has one row per measure.
+
 Methods, each at a sweep of tolerances (relative ``tol``, absolute ``tol / 100`` in m and m/s,
 the ratio of busopt's defaults 1e-10/1e-12):
 
@@ -29,13 +36,15 @@ curve taken in the order of its tolerances, loosest first: at the first toleranc
 <= E, log(time) is interpolated linearly in log(error) between that point and the one before
 (the tolerance one step looser). No extrapolation: if the loosest tolerance is already below E,
 or no tolerance reaches E, the time at E is reported as missing (null). Reported: the ratio
-LSODA / busopt (Adams, the default, and BDF) and best scipy / best busopt, at E = 1e-6 and 1e-8.
+LSODA / busopt (Adams, the default, and BDF) and best scipy / best busopt, at E = 1e-6 and 1e-8,
+of the median times; LSODA / busopt Adams also of the minimum times (on a loaded machine the
+~3 ms busopt calls are inflated by preemption more, relatively, than the ~30 ms scipy ones).
 
-Goal: busopt at least 10x faster than LSODA at equal peak error (1e-6 and 1e-8).
+Goal: busopt at least 10x faster than LSODA at equal peak error (1e-6 and 1e-8; ratio of medians).
 
 Usage::
 
-    python benchmarks/bench_work_precision.py            # ~0.5 s per method and tolerance, ~2 min in all
+    python benchmarks/bench_work_precision.py            # ~0.5 s per method and tolerance, 1-2 min in all
     python benchmarks/bench_work_precision.py --save runs/bench/wp.json   # + runs/bench/wp.png
     python benchmarks/bench_work_precision.py --plot wp.png --repeats 20
     python benchmarks/bench_work_precision.py --quick --json             # for the tests, ~15 s
@@ -115,11 +124,12 @@ def same_grid_peaks(bus: Bus, grid: list[int], x: np.ndarray, windows: list[str]
     return out
 
 
-def time_at_error(points: list[dict], measure: str, target: float) -> float | None:
-    """Median time [ms] of a method at error ``target`` of ``measure``, or None.
+def time_at_error(points: list[dict], measure: str, target: float, time_key: str = "median_ms") -> float | None:
+    """Time [ms] (``time_key``: ``median_ms`` or ``min_ms``) of a method at error ``target`` of
+    ``measure``, or None.
 
     ``points`` in tolerance order, loosest first, each with ``measure`` (an error) and
-    ``median_ms``. At the first point whose error is <= ``target``, log(time) is interpolated
+    ``time_key``. At the first point whose error is <= ``target``, log(time) is interpolated
     linearly in log(error) between it and the point before; None when the first point is already
     below the target or no point reaches it (no extrapolation).
     """
@@ -129,7 +139,7 @@ def time_at_error(points: list[dict], measure: str, target: float) -> float | No
                 return None
             q = points[k - 1]
             e0, e1 = math.log(q[measure]), math.log(max(p[measure], 1e-300))
-            t0, t1 = math.log(q["median_ms"]), math.log(p["median_ms"])
+            t0, t1 = math.log(q[time_key]), math.log(p[time_key])
             return math.exp(t0 + (math.log(target) - e0) * (t1 - t0) / (e1 - e0))
     return None
 
@@ -139,10 +149,12 @@ def ratio(numerator: float | None, denominator: float | None) -> float | None:
 
 
 def equal_error_comparison(curves: dict, measure: str) -> dict:
-    """Times at each target error of ``measure`` and the ratios LSODA/busopt, best scipy/best busopt."""
+    """Times at each target error of ``measure`` and the ratios LSODA/busopt, best scipy/best busopt
+    (of the median times; the ratio of the minimum times too, less hit by the shared machine)."""
     out = {}
     for target in TARGET_ERRORS:
         t = {m: time_at_error(points, measure, target) for m, points in curves.items()}
+        t_min = {m: time_at_error(points, measure, target, "min_ms") for m, points in curves.items()}
         best_busopt = min((t[m] for m in BUSOPT_METHODS if t[m] is not None), default=None)
         best_scipy = min((t[m] for m in SCIPY_METHODS if t[m] is not None), default=None)
         out[f"{target:g}"] = {
@@ -150,6 +162,8 @@ def equal_error_comparison(curves: dict, measure: str) -> dict:
             "lsoda_over_busopt_adams": ratio(t["LSODA"], t["busopt Adams"]),
             "lsoda_over_busopt_bdf": ratio(t["LSODA"], t["busopt BDF"]),
             "best_scipy_over_best_busopt": ratio(best_scipy, best_busopt),
+            "min_time_ms": t_min,
+            "lsoda_over_busopt_adams_by_min": ratio(t_min["LSODA"], t_min["busopt Adams"]),
         }
     return out
 
@@ -283,7 +297,8 @@ def report_comparison(comparison: dict, measure: str) -> list[str]:
         lines.append(f"   {measure} {target}: ms {times}")
         lines.append(f"      LSODA/busopt Adams {fmt(a['lsoda_over_busopt_adams'], '.1f')}x, "
                      f"LSODA/busopt BDF {fmt(a['lsoda_over_busopt_bdf'], '.1f')}x, "
-                     f"best scipy/best busopt {fmt(a['best_scipy_over_best_busopt'], '.1f')}x")
+                     f"best scipy/best busopt {fmt(a['best_scipy_over_best_busopt'], '.1f')}x; "
+                     f"by min times LSODA/busopt Adams {fmt(a['lsoda_over_busopt_adams_by_min'], '.1f')}x")
     return lines
 
 
@@ -293,7 +308,8 @@ def report(results: dict) -> str:
         "tail 20 m, v = 8 m/s",
         "peak err: worst relative error of the 20 Hermite-refined peaks vs tests/exact.py's continuous peaks; "
         "integ err: the same vs the exact solution on the same grid through the same Hermite pass",
-        "time: median of N warm runs; time at an error: log-log interpolation between the bracketing tolerances",
+        "time: median of N warm runs (ratios also of the minima); time at an error: log-log interpolation "
+        "between the bracketing tolerances",
         "",
     ]
     for case in results["cases"]:

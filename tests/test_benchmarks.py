@@ -107,6 +107,9 @@ def test_bench_work_precision_equal_error_times_interpolate_between_bracketing_t
             ratio = at["lsoda_over_busopt_adams"]
             assert math.isfinite(ratio) and ratio > 0, (case["case"], key)
             assert ratio == pytest.approx(at["time_ms"]["LSODA"] / at["time_ms"]["busopt Adams"])
+            by_min = at["lsoda_over_busopt_adams_by_min"]
+            assert math.isfinite(by_min) and by_min > 0, (case["case"], key)
+            assert by_min == pytest.approx(at["min_time_ms"]["LSODA"] / at["min_time_ms"]["busopt Adams"])
 
 
 def test_bench_work_precision_plot_is_written(bench_work_precision, tmp_path):
