@@ -44,7 +44,7 @@ def test_infeasible_threshold_fails_loudly_with_the_best_point(tmp_path, capsys)
     config = CITY + "comfort_constraint = true\n[comfort]\nlimit = 0.01\n"
     out = tmp_path / "out"
     assert main(["optimize", _write(tmp_path, config), "--out", str(out)]) == 1
-    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("busopt: error:")]
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("busopt: no optimum:")]
     assert len(err) == 1 and "comfort" in err[0] and "cannot be met" in err[0]
     result = json.loads((out / "result.json").read_text())
     assert result["success"] is False and result["k_front"] > 0

@@ -132,7 +132,7 @@ def test_out_that_is_a_file(tmp_path):
 
 
 @pytest.mark.parametrize("run, keys", [("tail = 1e7", ("run.tail = 1e+07 m", "2e+08 output samples")),
-                                       ("sample_spacing = 1e-7", ("run.sample_spacing = 1e-07 m", "5.02e+08"))])
+                                       ("sample_spacing = 0.001\ntail = 2000", ("run.sample_spacing = 0.001 m", "2.03e+06 output samples"))])
 def test_a_crossing_too_large_to_fit_is_refused_at_once(tmp_path, run, keys):
     config = tmp_path / "run.toml"
     config.write_text(f"[run]\n{run}\n")
