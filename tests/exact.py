@@ -1,8 +1,10 @@
 """Independent exact oracle for the `halfcar` and `paper` models crossing a cosine section.
 
-Nothing here imports `busopt`: the equations are written out again from the conventions of
-DESIGN.md ("Physics", "Phases"), so that busopt's CasADi/CVODES numbers can be checked against
-something that shares no code with them.
+Nothing here imports `busopt`: the equations are written out again from the conventions stated
+below (and in the README), so that busopt's CasADi/CVODES numbers can be checked against
+something that shares no code with them.  The second part of the module, `ExactRoute`, extends the
+oracle to every road feature (bump, hump, table, measured profile), several features on one route,
+seats, pitch, and the ISO 2631-1 weightings Wk and Wf written again from the ISO 8041-1 formulas.
 
 Conventions
 -----------
@@ -86,7 +88,8 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
-__all__ = ["exact_halfcar", "exact_paper", "exact_peaks", "exact_value", "phase_layout", "QUANTITIES"]
+__all__ = ["exact_halfcar", "exact_paper", "exact_peaks", "exact_value", "phase_layout", "QUANTITIES",
+           "ExactRoute", "iso_weighting_response", "ISO_WEIGHTINGS"]
 
 #: names of the per-sample quantities (all linear in the augmented state)
 QUANTITIES = (
@@ -488,3 +491,460 @@ def exact_peaks(result, window=None, with_location=False, quantities=QUANTITIES)
         val, t = _window_peak(pieces, name)
         out[name] = (float(val), float(t), float(t) * v) if with_location else float(val)
     return out
+
+
+# ===================================================================================================
+# Any route: every road feature, several features, seats, pitch, and the ISO 2631-1 weightings
+# ===================================================================================================
+#
+# The same idea as above, generalised.  A route is a list of features placed along the road (front
+# wheel position, flat road y = 0 between and around them).  Each feature is cut into *pieces* of
+# road on which the height is one formula of the local coordinate xi = x_wheel - piece_start:
+#
+#   "cos"   y = C + A cos(k xi)            the cosine section (A = h, C = -h, k = 2 pi / s) and the
+#                                          1 - cos bump (A = -H/2, C = H/2, k = 2 pi / l)
+#   "poly"  y = c0 + c1 xi + c2 xi^2 + c3 xi^3   a table's ramps and plateau (c2 = c3 = 0) and each
+#                                          knot interval of a measured profile (the not-a-knot cubic
+#                                          spline through the detrended points, built by scipy)
+#   "arc"   y = sqrt(R^2 - (xi - chord/2)^2) - (R - H),  R = (chord^2/4 + H^2) / (2 H)   the hump
+#
+# The crossing is cut at every x where a wheel meets a piece boundary.  Between cuts, a "cos" or
+# "poly" road is the output of a linear exosystem (a rotation, or the nilpotent chain of the
+# polynomial's x-derivatives, advanced at d xi/dt = v), so the phase is solved exactly by expm of
+# the augmented LTI system, as in the first part.  On an "arc" there is no finite exosystem: that
+# phase is integrated by scipy's DOP853 at rtol 1e-12 with the road and its derivatives in closed
+# form.  The vehicle is written as S' = F S + G u with u = [y, dy/dt, d2y/dt2] under the front and
+# the rear wheel; every output is q = Cq S + Dq u.
+#
+# Weightings.  Each requested point carries its own Wk and Wf filters (8 states each), driven by
+# that point's absolute acceleration (not an interpolation of axle filters).  The filters are the
+# ISO 8041-1 stages written again here, each realised in controllable canonical form in physical
+# units (xi'' + (w/Q) xi' + w^2 xi = input; output n2 xi'' + n1 xi' + n0 xi), cascaded: a
+# different realisation from busopt's frequency-normalised one.  Running integrals (int a^2,
+# int a_w^2, int a_w^4, int a_wf^2) are Gauss-Legendre quadratures of the exact states.
+
+_SQRT2 = math.sqrt(2.0)
+
+#: ISO 8041-1 weighting parameters [Hz, -]: f1, f2 band limits (Q 1/sqrt2), a-v transition f3 (zero;
+#: inf: none), f4, Q4, upward step f5, Q5, f6, Q6, gain K.  Wf has no transition zero (f3 = inf):
+#: with f3 = 0.25 Hz the factors miss ISO 8041-1 Table B.5 by a factor up to 8 (checked in
+#: tests/test_oracle_features.py against the table typed in tests/test_weighting.py).
+ISO_WEIGHTINGS = {
+    "Wk": dict(f1=0.4, f2=100.0, f3=12.5, f4=12.5, Q4=0.63, f5=2.37, Q5=0.91, f6=3.35, Q6=0.91, K=1.0),
+    "Wf": dict(f1=0.08, f2=0.63, f3=math.inf, f4=0.25, Q4=0.86, f5=0.0625, Q5=0.80, f6=0.10, Q6=0.80, K=1.0),
+}
+
+
+def _iso_stages(name):
+    """The stages of an ISO weighting as (n2, n1, n0, a1, a0): (n2 s^2 + n1 s + n0)/(s^2 + a1 s + a0)."""
+    p = ISO_WEIGHTINGS[name]
+    w = {k: 2.0 * math.pi * p[k] for k in ("f1", "f2", "f3", "f4", "f5", "f6")}
+    w3_inv = 0.0 if math.isinf(p["f3"]) else 1.0 / w["f3"]
+    # high-pass 1/(1 + sqrt2 w1/s + (w1/s)^2), low-pass 1/(1 + sqrt2 s/w2 + (s/w2)^2),
+    # transition (1 + s/w3)/(1 + s/(Q4 w4) + (s/w4)^2),
+    # step (1 + s/(Q5 w5) + (s/w5)^2)/(1 + s/(Q6 w6) + (s/w6)^2) (w5/w6)^2, all times K
+    w1, w2, w4, w5, w6 = w["f1"], w["f2"], w["f4"], w["f5"], w["f6"]
+    return [
+        (1.0, 0.0, 0.0, _SQRT2 * w1, w1 * w1),
+        (0.0, 0.0, w2 * w2, _SQRT2 * w2, w2 * w2),
+        (0.0, w4 * w4 * w3_inv, w4 * w4, w4 / p["Q4"], w4 * w4),
+        (p["K"], p["K"] * w5 / p["Q5"], p["K"] * w5 * w5, w6 / p["Q6"], w6 * w6),
+    ]
+
+
+def iso_weighting_response(name, f_hz):
+    """|H(j 2 pi f)| of the oracle's weighting (to check it against the ISO tables)."""
+    s = 2j * math.pi * np.asarray(f_hz, dtype=float)
+    h = np.ones_like(s)
+    for n2, n1, n0, a1, a0 in _iso_stages(name):
+        h = h * (n2 * s * s + n1 * s + n0) / (s * s + a1 * s + a0)
+    return h
+
+
+def _iso_state_space(name):
+    """(A, B, C, D) of the cascade, controllable canonical form per stage, physical units."""
+    A = np.zeros((0, 0))
+    B = np.zeros((0, 1))
+    C = np.zeros((1, 0))
+    D = np.ones((1, 1))
+    for n2, n1, n0, a1, a0 in _iso_stages(name):
+        As = np.array([[0.0, 1.0], [-a0, -a1]])
+        Bs = np.array([[0.0], [1.0]])
+        Cs = np.array([[n0 - n2 * a0, n1 - n2 * a1]])  # n2 xi'' = n2 (u - a1 xi' - a0 xi)
+        Ds = np.array([[n2]])
+        n = A.shape[0]
+        A = np.block([[A, np.zeros((n, 2))], [Bs @ C, As]])
+        B = np.vstack([B, Bs @ D])
+        C = np.hstack([Ds @ C, Cs])
+        D = Ds @ D
+    return A, B, C, D
+
+
+def _route_pieces(features):
+    """Road pieces (start, end, kind, data) in order along the road, from (position, kind, params)."""
+    pieces = []
+    for pos, kind, prm in sorted(features, key=lambda f: f[0]):
+        pos = float(pos)
+        if kind == "cosine":
+            h, s, P = prm["amplitude"], prm["wavelength"], prm.get("periods", 1)
+            pieces.append((pos, pos + P * s, "cos", (h, -h, 2 * math.pi / s)))
+        elif kind == "bump":
+            H, ln = prm["height"], prm["length"]
+            pieces.append((pos, pos + ln, "cos", (-H / 2, H / 2, 2 * math.pi / ln)))
+        elif kind == "hump":
+            pieces.append((pos, pos + prm["chord"], "arc", (prm["height"], prm["chord"])))
+        elif kind == "table":
+            H, r, p = prm["height"], prm["ramp_length"], prm["plateau_length"]
+            g = H / r
+            pieces += [(pos, pos + r, "poly", (0.0, g, 0.0, 0.0)),
+                       (pos + r, pos + r + p, "poly", (H, 0.0, 0.0, 0.0)),
+                       (pos + r + p, pos + 2 * r + p, "poly", (H, -g, 0.0, 0.0))]
+        elif kind == "profile":
+            from scipy.interpolate import CubicSpline
+            x = np.asarray(prm["x"], float)
+            y = np.asarray(prm["y"], float)
+            # detrended by the chord through the end points, shifted to start at 0 (the README)
+            y = y - y[0] - (y[-1] - y[0]) / (x[-1] - x[0]) * (x - x[0])
+            x = x - x[0]
+            cs = CubicSpline(x, y, bc_type="not-a-knot")
+            for i in range(len(x) - 1):
+                c3, c2, c1, c0 = cs.c[:, i]
+                pieces.append((pos + x[i], pos + x[i + 1], "poly", (c0, c1, c2, c3)))
+        else:
+            raise ValueError(f"unknown feature kind {kind!r}")
+    return pieces
+
+
+def road_height(piece, xi):
+    """y, dy/dxi, d2y/dxi2 of a piece at local coordinates xi (numpy)."""
+    _, _, kind, d = piece
+    xi = np.asarray(xi, float)
+    if kind == "cos":
+        A, C, k = d
+        return C + A * np.cos(k * xi), -A * k * np.sin(k * xi), -A * k * k * np.cos(k * xi)
+    if kind == "poly":
+        c0, c1, c2, c3 = d
+        return (c0 + xi * (c1 + xi * (c2 + xi * c3)), c1 + xi * (2 * c2 + 3 * c3 * xi), 2 * c2 + 6 * c3 * xi)
+    H, chord = d
+    R = (chord * chord / 4 + H * H) / (2 * H)
+    u = xi - chord / 2
+    r = np.sqrt(R * R - u * u)
+    return r - (R - H), -u / r, -R * R / r**3
+
+
+def _exosystem(piece, xi0, v):
+    """(E, e0, Cy) with e' = E e, y = Cy e, exact for "cos" and "poly"; xi0 local start, v speed."""
+    _, _, kind, d = piece
+    if kind == "cos":
+        A, C, k = d
+        w = k * v
+        E = np.array([[0.0, -w, 0.0], [w, 0.0, 0.0], [0.0, 0.0, 0.0]])
+        return E, np.array([A * math.cos(k * xi0), A * math.sin(k * xi0), C]), np.array([1.0, 0.0, 1.0])
+    c0, c1, c2, c3 = d
+    E = v * np.diag([1.0, 1.0, 1.0], 1)
+    e0 = np.array([c0 + xi0 * (c1 + xi0 * (c2 + xi0 * c3)), c1 + xi0 * (2 * c2 + 3 * c3 * xi0),
+                   2 * c2 + 6 * c3 * xi0, 6 * c3])
+    return E, e0, np.array([1.0, 0.0, 0.0, 0.0])
+
+
+class ExactRoute:
+    """Exact (expm) or DOP853 (arc pieces) response of a bus crossing a route of road features.
+
+    Parameters
+    ----------
+    model : {"halfcar", "paper"}
+    bus : dict
+        m [kg], I [kg m^2] (halfcar), b, c [m] (CG to front / rear axle), k_f, k_r [N/m],
+        c_f, c_r [N s/m] (halfcar).
+    features : list of (position [m], kind, params)
+        kind "cosine" (amplitude, wavelength, periods), "bump" (height, length), "hump"
+        (height, chord), "table" (height, ramp_length, plateau_length), "profile" (x, y arrays).
+    v : float
+        Speed [m/s].
+    tail : float
+        Flat road [m] after the rear wheel leaves the last feature.
+    points : dict of name -> x [m behind the front axle]
+        Body points to report ("front_axle" at 0 and "rear_axle" at L are always there).
+    weighted : bool
+        Carry the Wk and Wf filters of every point.
+
+    Time t = 0 when the front wheel meets the first feature.  Quantity names: "pitch",
+    "pitch_rate", "road_front", "road_rear", and "POINT_Q" for Q in displacement, velocity,
+    acceleration, deflection (axles), weighted (Wk a_w), sickness (Wf a_wf).
+    """
+
+    def __init__(self, model, bus, features, v, tail, points=None, weighted=False):
+        self.model, self.v, self.weighted = model, float(v), bool(weighted)
+        p = {"I": 1.0, "c_f": 0.0, "c_r": 0.0, **bus}
+        self.L = L = float(p["b"] + p["c"])
+        self.points = {"front_axle": 0.0, "rear_axle": L, **(points or {})}
+        self.road = _route_pieces(features)
+        self._vehicle(model, p)
+        x_start = self.road[0][0]
+        self.x_start = x_start
+        x_end = self.road[-1][1] + L + tail
+        cuts = {x_start, x_end}
+        for a, b, _, _ in self.road:
+            cuts.update((a, b, a + L, b + L))
+        cuts = sorted(c for c in cuts if x_start <= c <= x_end)
+        merged = [cuts[0]]
+        for c in cuts[1:]:
+            if c - merged[-1] > 1e-9:
+                merged.append(c)
+        self.duration = (x_end - x_start) / self.v
+        S = np.zeros(self.nS)
+        self.pieces = []
+        for x0, x1 in zip(merged, merged[1:]):
+            mid = 0.5 * (x0 + x1)
+            under = [next((pc for pc in self.road if pc[0] < mid - off < pc[1]), None) for off in (0.0, L)]
+            piece = self._piece(x0, x1, under, S)
+            S = self._state(piece, piece["t1"])[: self.nS]
+            self.pieces.append(piece)
+
+    # ------------------------------------------------------------------------------ the vehicle
+    def _vehicle(self, model, p):
+        """F, G and the output rows (over S and u = [yA, dyA, ddyA, yB, dyB, ddyB])."""
+        L = self.L
+        b, c = float(p["b"]), float(p["c"])
+        if model == "halfcar":
+            m, I, kf, kr, cf, cr = (float(p[k]) for k in ("m", "I", "k_f", "k_r", "c_f", "c_r"))
+            nv = 4
+            # forces as rows over [S (4); u (6)]: F_A = -kf (z + b th - yA) - cf (z' + b th' - dyA)
+            FA = np.array([-kf, -kf * b, -cf, -cf * b, kf, cf, 0, 0, 0, 0])
+            FB = np.array([-kr, kr * c, -cr, cr * c, 0, 0, 0, kr, cr, 0])
+            rows = np.zeros((nv, nv + 6))
+            rows[0, 2] = rows[1, 3] = 1.0
+            rows[2] = (FA + FB) / m
+            rows[3] = (b * FA - c * FB) / I
+
+            def point(xs):  # displacement, velocity, acceleration rows of a point xs behind A
+                arm = b - xs
+                d = np.zeros(nv + 6)
+                d[0], d[1] = 1.0, arm
+                vel = np.zeros(nv + 6)
+                vel[2], vel[3] = 1.0, arm
+                return d, vel, rows[2] + arm * rows[3]
+
+            pitch, pitch_rate = np.eye(nv + 6)[1], np.eye(nv + 6)[3]
+        elif model == "paper":
+            m, kf, kr = float(p["m"]), float(p["k_f"]), float(p["k_r"])
+            rho = kf * b / (kr * c)
+            M = m * (c + b * rho) / L
+            K = kf * L / c
+            nv = 2
+            rows = np.zeros((nv, nv + 6))
+            rows[0, 1] = 1.0
+            rows[1, 0], rows[1, 2] = -K / M, K / M
+            uA, duA, dduA = np.eye(nv + 6)[0], np.eye(nv + 6)[1], rows[1]
+            e = np.eye(nv + 6)
+            uB = rho * (uA - e[2]) + e[5]
+            duB = rho * (duA - e[3]) + e[6]
+            dduB = rho * (dduA - e[4]) + e[7]
+
+            def point(xs):
+                w = xs / L
+                return (1 - w) * uA + w * uB, (1 - w) * duA + w * duB, (1 - w) * dduA + w * dduB
+
+            pitch, pitch_rate = (uA - uB) / L, (duA - duB) / L
+        else:
+            raise ValueError(f"unknown model {model!r}")
+        e = np.eye(nv + 6)
+        out = {"pitch": pitch, "pitch_rate": pitch_rate, "road_front": e[nv], "road_rear": e[nv + 3]}
+        for name, xs in self.points.items():
+            out[f"{name}_displacement"], out[f"{name}_velocity"], out[f"{name}_acceleration"] = point(xs)
+        out["front_axle_deflection"] = out["front_axle_displacement"] - e[nv]
+        out["rear_axle_deflection"] = out["rear_axle_displacement"] - e[nv + 3]
+        # the augmented S = [vehicle; Wk, Wf of each point]
+        nS = nv
+        F = np.zeros((0, 0))
+        F_rows = [rows]
+        outputs = {k: np.concatenate([r[:nv], np.zeros(0), r[nv:]]) for k, r in out.items()}  # over [S; u]
+        if self.weighted:
+            filt = {w: _iso_state_space(w) for w in ("Wk", "Wf")}
+            blocks, extra = [], {}
+            n_f = sum(filt[w][0].shape[0] for w in filt) * len(self.points)
+            nS = nv + n_f
+            new_rows = np.zeros((n_f, nS + 6))
+            k = 0
+            for name in self.points:
+                acc = out[f"{name}_acceleration"]
+                acc_full = np.concatenate([acc[:nv], np.zeros(n_f), acc[nv:]])
+                for w, label in (("Wk", "weighted"), ("Wf", "sickness")):
+                    Aw, Bw, Cw, Dw = filt[w]
+                    nw = Aw.shape[0]
+                    sl = slice(nv + k, nv + k + nw)
+                    new_rows[k: k + nw, sl] = Aw
+                    new_rows[k: k + nw] += Bw @ acc_full[None, :]
+                    o = Dw[0, 0] * acc_full
+                    o[sl] += Cw[0]
+                    extra[f"{name}_{label}"] = o
+                    k += nw
+            pad = lambda r: np.concatenate([r[:nv], np.zeros(n_f), r[nv:]])  # noqa: E731
+            outputs = {k2: pad(r) for k2, r in out.items()} | extra
+            rows = np.vstack([np.hstack([rows[:, :nv], np.zeros((nv, n_f)), rows[:, nv:]]), new_rows])
+        self.nv, self.nS = nv, nS
+        self.F, self.G = rows[:, :nS], rows[:, nS:]
+        self.out = outputs  # name -> row over [S (nS); u (6)]
+
+    # ------------------------------------------------------------------------------ the pieces
+    def _piece(self, x0, x1, under, S0):
+        v, L = self.v, self.L
+        t0, t1 = (x0 - self.x_start) / v, (x1 - self.x_start) / v
+        piece = {"t0": t0, "t1": t1, "x0": x0, "x1": x1, "under": under, "S0": S0}
+        if any(pc is not None and pc[2] == "arc" for pc in under):
+            piece["kind"] = "dop853"
+
+            def u_of(t):
+                t = np.atleast_1d(np.asarray(t, float))
+                u = np.zeros((6, t.size))
+                for w, (pc, off) in enumerate(zip(under, (0.0, L))):
+                    if pc is not None:
+                        y, dy, ddy = road_height(pc, self.x_start + v * t - off - pc[0])
+                        u[3 * w], u[3 * w + 1], u[3 * w + 2] = y, v * dy, v * v * ddy
+                return u
+
+            from scipy.integrate import solve_ivp
+            F, G = self.F, self.G
+            sol = solve_ivp(lambda t, S: F @ S + G @ u_of(t)[:, 0], (t0, t1), S0, method="DOP853",
+                            rtol=1e-12, atol=1e-15, dense_output=True)
+            assert sol.success, sol.message
+            piece["sol"], piece["u_of"] = sol, u_of
+            return piece
+        piece["kind"] = "expm"
+        blocks, e0s, U = [], [], []
+        n_e = 0
+        for w, (pc, off) in enumerate(zip(under, (0.0, L))):
+            if pc is None:
+                continue
+            E, e0, Cy = _exosystem(pc, x0 - off - pc[0], v)
+            blocks.append((w, E, Cy, n_e))
+            e0s.append(e0)
+            n_e += len(e0)
+        Umap = np.zeros((6, n_e))  # u = Umap e
+        Eall = np.zeros((n_e, n_e))
+        for w, E, Cy, i in blocks:
+            n = len(Cy)
+            Eall[i: i + n, i: i + n] = E
+            Umap[3 * w, i: i + n] = Cy
+            Umap[3 * w + 1, i: i + n] = Cy @ E
+            Umap[3 * w + 2, i: i + n] = Cy @ E @ E
+        nS = self.nS
+        M = np.zeros((nS + n_e, nS + n_e))
+        M[:nS, :nS] = self.F
+        M[:nS, nS:] = self.G @ Umap
+        M[nS:, nS:] = Eall
+        piece["M"] = M
+        piece["z0"] = np.concatenate([S0, *e0s]) if e0s else S0.copy()
+        piece["rows"] = {k: np.concatenate([r[:nS], r[nS:] @ Umap]) for k, r in self.out.items()}
+        return piece
+
+    def _state(self, piece, t):
+        """[S; e] (expm piece) or S (DOP853 piece) at one time t of the piece."""
+        if piece["kind"] == "expm":
+            return expm(piece["M"] * (t - piece["t0"])) @ piece["z0"]
+        return piece["sol"].sol(t)
+
+    def _states(self, piece, t):
+        """States at many times of a piece (rows); two-level propagation when t is uniform."""
+        t = np.asarray(t, float)
+        if piece["kind"] == "dop853":
+            return piece["sol"].sol(t).T
+        M, z0 = piece["M"], piece["z0"]
+        if t.size > 2:
+            dt = (t[-1] - t[0]) / (t.size - 1)
+            if np.allclose(np.diff(t), dt, rtol=1e-9, atol=1e-14):
+                base = expm(M * (t[0] - piece["t0"])) @ z0
+                return propagate(M, base, t - t[0], "two-level")
+        return np.array([expm(M * (ti - piece["t0"])) @ z0 for ti in t])
+
+    def _values(self, piece, t, name, Z):
+        """Quantity `name` from states Z (rows) at times t of a piece."""
+        if piece["kind"] == "expm":
+            return Z @ piece["rows"][name]
+        row = self.out[name]
+        return Z @ row[: self.nS] + row[self.nS:] @ piece["u_of"](t)
+
+    # ------------------------------------------------------------------------------ public API
+    def piece_index(self, t, side=0):
+        """The piece holding time t: side -1 the one ending at t, +1 the one starting at t."""
+        t0 = np.array([p["t0"] for p in self.pieces])
+        t1 = np.array([p["t1"] for p in self.pieces])
+        eps = 1e-12 * max(1.0, self.duration)
+        if side > 0:
+            cand = np.flatnonzero((t0 <= t + eps) & (t < t1 - eps))
+        elif side < 0:
+            cand = np.flatnonzero((t0 < t - eps) & (t <= t1 + eps))
+        else:
+            cand = np.flatnonzero((t0 <= t + eps) & (t <= t1 + eps) & (t1 >= t - eps))
+        if cand.size == 0:
+            cand = [int(np.argmin(np.minimum(abs(t0 - t), abs(t1 - t))))]
+        return int(cand[0] if side >= 0 else cand[-1])
+
+    def sample(self, t, names, side=None):
+        """{name: values at times t}; `side` per sample (-1, 0, +1) picks one-sided limits at cuts."""
+        t = np.asarray(t, float)
+        side = np.zeros(t.size, int) if side is None else np.asarray(side)
+        idx = np.array([self.piece_index(ti, si) for ti, si in zip(t, side)])
+        out = {n: np.empty(t.size) for n in names}
+        for k in np.unique(idx):
+            sel = np.flatnonzero(idx == k)
+            pc = self.pieces[k]
+            # uniform runs of samples (busopt's grid is uniform within each of its phases)
+            breaks = np.flatnonzero(np.abs(np.diff(np.diff(t[sel]))) > 1e-9 * max(1e-3, np.ptp(t[sel]))) + 1
+            for run in np.split(sel, np.unique(np.r_[breaks, breaks + 1]) if breaks.size else []):
+                if run.size == 0:
+                    continue
+                Z = self._states(pc, t[run])
+                for n in names:
+                    out[n][run] = self._values(pc, t[run], n, Z)
+        return out
+
+    def value(self, name, t, piece):
+        return float(self._values(self.pieces[piece], np.array([t]), name, self._state(self.pieces[piece], t)[None, :])[0])
+
+    def peak(self, name, t_lo=0.0, t_hi=None, dt=2e-3):
+        """Continuous max |q| over [t_lo, t_hi] (default: whole crossing), refined by Brent."""
+        from scipy.optimize import minimize_scalar
+        t_hi = self.duration if t_hi is None else t_hi
+        best = (0.0, 0.0)
+        for k, pc in enumerate(self.pieces):
+            a, b = max(t_lo, pc["t0"]), min(t_hi, pc["t1"])
+            if b < a:
+                continue
+            n = max(5, int(math.ceil((b - a) / dt)) + 1)
+            t = np.linspace(a, b, n)
+            q = np.abs(self._values(pc, t, name, self._states(pc, t)))
+            for j in np.flatnonzero(q >= q.max() * (1 - 1e-3)):
+                if q[j] < best[0] * (1 - 1e-3):
+                    continue
+                lo, hi = t[max(j - 1, 0)], t[min(j + 1, n - 1)]
+                res = minimize_scalar(lambda s: -abs(self.value(name, s, k)), bounds=(lo, hi), method="bounded",
+                                      options={"xatol": 1e-10})
+                cand = max((q[j], t[j]), (-res.fun, res.x))
+                if cand[0] > best[0]:
+                    best = (float(cand[0]), float(cand[1]))
+        return best[0]
+
+    def integrals(self, point, h=0.02, order=12):
+        """Whole-crossing int a^2, int a_w^2, int a_w^4, int a_wf^2 of a point (Gauss-Legendre)."""
+        xg, wg = np.polynomial.legendre.leggauss(order)
+        names = [f"{point}_acceleration", f"{point}_weighted", f"{point}_sickness"]
+        tot = dict(a2=0.0, aw2=0.0, aw4=0.0, awf2=0.0)
+        for pc in self.pieces:
+            n = max(1, int(math.ceil((pc["t1"] - pc["t0"]) / h)))
+            edges = np.linspace(pc["t0"], pc["t1"], n + 1)
+            half = 0.5 * (edges[1] - edges[0])
+            t = (edges[:-1, None] + half * (xg[None, :] + 1)).ravel()
+            wts = np.tile(half * wg, n)
+            if pc["kind"] == "expm":
+                starts = self._states(pc, edges[:-1])
+                Phi = expm(pc["M"][None] * (half * (xg + 1))[:, None, None])
+                Z = np.einsum("kij,sj->ski", Phi, starts).reshape(-1, len(pc["z0"]))
+            else:
+                Z = self._states(pc, t)
+            a, aw, awf = (self._values(pc, t, nm, Z) for nm in names)
+            tot["a2"] += wts @ a**2
+            tot["aw2"] += wts @ aw**2
+            tot["aw4"] += wts @ aw**4
+            tot["awf2"] += wts @ awf**2
+        return tot
