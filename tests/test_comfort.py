@@ -67,9 +67,10 @@ def test_weighted_rms_of_a_steady_sinusoid_is_gain_times_rms(f_hz):
         a_ms = mean(p.a2_integral, a * a)
         aw_ms = mean(p.aw2_integral, aw * aw)
         aw4 = mean(p.aw4_integral, aw**4)
-        assert math.sqrt(aw_ms / a_ms) == pytest.approx(gain, rel=1e-6), name
+        # the README states 3e-8 for steady sinusoids: held to ten times that
+        assert math.sqrt(aw_ms / a_ms) == pytest.approx(gain, rel=3e-7), name
         # VDV closed form: int (A sin)^4 = (3/8) A^4 T with A^2 = 2 a_w^2.
-        assert aw4 == pytest.approx(1.5 * aw_ms**2, rel=1e-6), name
+        assert aw4 == pytest.approx(1.5 * aw_ms**2, rel=3e-7), name
 
 
 # -- metrics of a known signal (synthetic result, exact integrals) -----------------------------------
@@ -241,7 +242,7 @@ def test_summary_gains_the_comfort_keys_for_every_point_and_window():
             assert SUMMARY_KEYS <= keys and {"peak_acceleration", "peak_displacement"} <= keys
             m = entry[window]
             assert m["meets_limit"] == (m["peak_acceleration"] <= 0.5)
-            assert m["comfort_label"] == comfort_label(m["weighted_rms"])
+            assert m["comfort_label"] == _iso_annex_c_label(m["weighted_rms"])
     json.dumps(summary)  # JSON-ready
     strict = res.summary(ComfortCriterion("weighted_rms", 2.0))
     assert strict["seat@9.0"]["all"]["meets_limit"] == (strict["seat@9.0"]["all"]["weighted_rms"] <= 2.0)
@@ -260,6 +261,15 @@ def test_plain_crossing_summary_is_unchanged_and_result_picklable():
 
 
 # -- labels, criterion, seat rows ------------------------------------------------------------------
+
+
+def _iso_annex_c_label(a_w):
+    """ISO 2631-1:1997 Annex C.2.3 reactions typed in again: the worse label from its lower limit on."""
+    for lower, label in ((2.0, "extremely uncomfortable"), (1.25, "very uncomfortable"), (0.8, "uncomfortable"),
+                         (0.5, "fairly uncomfortable"), (0.315, "a little uncomfortable")):
+        if a_w >= lower:
+            return label
+    return "not uncomfortable"
 
 
 @pytest.mark.parametrize(

@@ -1,7 +1,7 @@
 """Derivatives of the comfort metrics through the weighted crossing against central differences.
 
 CVODES forward sensitivities of the weighted crossing (bus, 32 filter states, 14 running
-integrals) give the derivatives the optimiser uses. casadi#4383 (DESIGN.md) returned a wrong
+integrals) give the derivatives the optimiser uses. casadi#4383 returned a wrong
 Jacobian when three or more parameter directions were requested and a right-hand-side component
 did not depend on the state, which is the case of every running integral here: the Jacobians
 below ask for all nine directions (8 bus parameters and the speed) at once.

@@ -18,7 +18,7 @@ try:
 except ImportError:  # tests/ made a package
     from tests.exact import QUANTITIES, exact_halfcar, exact_paper, exact_peaks, exact_value
 
-# paper bus (DESIGN.md): m = 12 t, b = 6 m, c = 3 m; pitch inertia of a 10 m x 3 m box ~ 1.1e5
+# paper bus: m = 12 t, b = 6 m, c = 3 m; pitch inertia of a 10 m x 3 m box ~ 1.1e5
 BUS = dict(m=12000.0, I=1.1e5, b=6.0, c=3.0, k_f=3.0e5, k_r=2.4e5)
 DAMP = dict(c_f=2.0e4, c_r=1.6e4)
 L = BUS["b"] + BUS["c"]
@@ -169,7 +169,7 @@ def test_against_solve_ivp(model, damping, s, P, v):
         peak = np.abs(r[q]).max()
         assert peak > 0
         err = np.abs(r[q] - ref[q]).max() / peak
-        assert err < 1e-8, (q, err)
+        assert err < 3e-10, (q, err)  # the README: the oracle agrees with DOP853 to 3e-11
 
 
 # ---------------------------------------------------------------------------- phases and layout

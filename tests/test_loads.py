@@ -1,6 +1,7 @@
 """Static axle loads (paper §2, Eq. 5) and the Fig. 2 plot."""
 
 from __future__ import annotations
+import dataclasses
 
 import json
 import math
@@ -94,7 +95,7 @@ def test_zero_load_exactly_at_unloading_accelerations():
     # Both lie outside Fig. 2's range: "the critical takeoff condition is met with difficulty".
     assert not (A_FIG2[0] <= u.front <= A_FIG2[-1])
     assert not (A_FIG2[0] <= u.rear <= A_FIG2[-1])
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         u.front = 0.0  # frozen
     assert u.to_dict() == {"front": u.front, "rear": u.rear}
 

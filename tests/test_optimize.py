@@ -106,7 +106,7 @@ def test_constraint_jacobian_against_central_differences_iso_weighted_rms():
 def test_static_constraints_formulas():
     vec = [12000.0, 127000.0, 6.0, 3.0, 150e3, 150e3, 0.0, 0.0]
     front, rear = sags(vec)
-    assert front == pytest.approx(4000 * 9.81 / 150e3, rel=1e-3) and rear == pytest.approx(8000 * 9.81 / 150e3, rel=1e-3)
+    assert front == pytest.approx(4000 * 9.81 / 150e3, rel=1e-14) and rear == pytest.approx(8000 * 9.81 / 150e3, rel=1e-14)
     # the paper model's single mode is its Eq. 12 for equal springs
     f = frequencies("paper", vec)
     assert f[0] == f[1] == pytest.approx(9 / math.sqrt(36 + 9) * math.sqrt(150e3 / 12000) / (2 * math.pi))
@@ -123,14 +123,20 @@ def test_optimum_no_worse_than_a_fine_grid_and_equal_to_a_fresh_simulation():
     cfg = _cfg(speeds=(6.0,))
     result = run_optimize(cfg, OptimizeSettings(scan_points=7, starts=2))
     assert result["success"], result["message"]
-    run = Run(cfg, OptimizeSettings(), lambda m: None)
-    p = run.p
-    kf = np.linspace(*p.box["k_front"], 25)
-    kr = np.linspace(*p.box["k_rear"], 25)
-    designs = np.array([p.full_design([a, b]) for a in kf for b in kr])
-    assessed = p.assess(designs)
-    feasible = np.max(assessed["violation"], axis=1) <= 1e-3
-    grid_best = float(np.min(assessed["objective"][feasible]))
+    # brute force by fresh simulations (not through Problem.assess, which the optimiser uses): the
+    # default box, sag 0.05-0.25 m (m_axle g / k) and travel 0.08 m at both axles
+    L, g = CITY.wheelbase, 9.81
+    grid_best = math.inf
+    for kf in np.linspace(5e4, 2e6, 25):
+        for kr in np.linspace(5e4, 2e6, 25):
+            sag_f, sag_r = CITY.mass * CITY.cg_to_rear_axle / L * g / kf, CITY.mass * CITY.cg_to_front_axle / L * g / kr
+            if not (0.05 <= sag_f <= 0.25 and 0.05 <= sag_r <= 0.25):
+                continue
+            res = simulate(CITY.replace(k_front=kf, k_rear=kr), SECTION, 6.0, seats=(9.3,), tail=5.0, options=OPTIONS)
+            if max(res.peak(a, "deflection") for a in ("front_axle", "rear_axle")) > 0.08 * (1 + 1e-3):
+                continue
+            grid_best = min(grid_best, res.peak("seat@9.3", "acceleration"))
+    assert math.isfinite(grid_best)
     assert result["objective"] <= grid_best * (1 + 1e-6), (result["objective"], grid_best)
     fresh = _fresh_peak(CITY, result, (6.0,), 9.3)
     assert result["objective"] == pytest.approx(fresh, rel=1e-9)
@@ -410,6 +416,7 @@ def test_limit_gradient_and_threshold_price_against_differences_of_the_verified_
     assert price == pytest.approx((limits[1] - limits[0]) / 4e-3, rel=2e-3)
 
 
+@pytest.mark.slow  # ~100 s on the shared 2-core machine: 81 independent speed-limit searches
 def test_max_speed_limit_beats_a_brute_force_grid_on_the_undamped_paper_bus():
     # The default config's bus (undamped) has a rugged limit landscape: pieces 2-8 % of the
     # stiffness wide, drops of 0.3-0.7 m/s where a lower resonance hump reaches the threshold.
@@ -421,14 +428,21 @@ def test_max_speed_limit_beats_a_brute_force_grid_on_the_undamped_paper_bus():
     result = run_optimize(cfg, settings)
     assert result["success"], result["message"]
     assert all(s["converged"] for s in result["starts"])
-    run = Run(cfg, settings, lambda m: None)
-    p = run.p
-    grid = [run.true_limit(p.full_design([a, b]))[0] or 0.0
-            for a in np.linspace(*p.box["k_front"], 9) for b in np.linspace(*p.box["k_rear"], 9)]
+    # brute force through the speed-limit search of `busopt speed-limit` (not the optimiser's own
+    # Run.true_limit): the best verified limit over a 9 x 9 grid of the box
+    def limit(kf, kr):
+        bus = cfg.bus.replace(k_front=kf, k_rear=kr)
+        return run_speed_limit(dataclasses.replace(cfg, bus=bus), settings.speed_limit)["roads"][0]["recommended_limit"]
+
+    # the box: the stiffness bounds cut by the default sag bounds 0.05-0.25 m, m_axle g / k (g = 9.81)
+    bus, (sag_lo, sag_hi) = cfg.bus, settings.sag_bounds
+    axle_mass = (bus.mass * bus.cg_to_rear_axle / bus.wheelbase, bus.mass * bus.cg_to_front_axle / bus.wheelbase)
+    box = [(max(lo, m * 9.81 / sag_hi), min(hi, m * 9.81 / sag_lo))
+           for m, (lo, hi) in zip(axle_mass, (settings.k_front_bounds, settings.k_rear_bounds))]
+    grid = [limit(a, b) or 0.0 for a in np.linspace(*box[0], 9) for b in np.linspace(*box[1], 9)]
     assert result["objective"] >= max(grid), (result["objective"], max(grid))
     # The reported limit is the speed-limit search's at the reported design.
-    design = p.full_design([result["k_front"], result["k_rear"]])
-    assert result["objective"] == pytest.approx(run.true_limit(design)[0], abs=1e-9)
+    assert result["objective"] == pytest.approx(limit(result["k_front"], result["k_rear"]), abs=1e-9)
 
 
 # -- the benchmark runs (its timings are never asserted: the machine is shared) --------------------
