@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY      = $(VENV)/bin/python
 
-.PHONY: demo test test-all bench clean
+.PHONY: demo test test-all bench mutants clean
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -23,6 +23,17 @@ test-all: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(PY) benchmarks/bench_simulate.py
+
+# Mutation testing (slow, not in CI): cosmic-ray mutates the module in mutation.toml one change at a
+# time IN PLACE (each mutant reverted after its run; do not edit the tree meanwhile) and runs the
+# fast oracle tests on each in a fresh process. The survivors are listed at the end.
+mutants: $(VENV)/.installed
+	$(PY) -m pip install --quiet -e '.[test,mutation]'
+	rm -f mutants.sqlite
+	$(VENV)/bin/cosmic-ray init mutation.toml mutants.sqlite
+	$(VENV)/bin/cosmic-ray baseline mutation.toml
+	$(VENV)/bin/cosmic-ray exec mutation.toml mutants.sqlite
+	$(VENV)/bin/cr-report mutants.sqlite --show-pending | tail -n 40
 
 clean:
 	rm -rf $(VENV) build *.egg-info
