@@ -125,7 +125,7 @@ def test_optimize_that_does_not_converge_exits_1_and_keeps_the_best_point(tmp_pa
     proc = run_busopt("optimize", "run.toml", "--out", out, cwd=tmp_path)
     assert proc.returncode == 1, proc.stderr
     assert "Traceback" not in proc.stderr
-    errors = [line for line in proc.stderr.splitlines() if line.startswith("busopt: error:")]
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("busopt: no optimum:")]
     assert len(errors) == 1 and "not converged" in errors[0] and "Maximum_Iterations_Exceeded" in errors[0]
     result = json.loads((out / "result.json").read_text())
     assert result["success"] is False and result["status"] == "Maximum_Iterations_Exceeded"
