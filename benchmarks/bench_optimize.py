@@ -76,7 +76,7 @@ from scipy.optimize import brentq, differential_evolution, minimize  # noqa: E40
 
 from busopt.bus import Bus  # noqa: E402
 from busopt.comfort import ComfortCriterion  # noqa: E402
-from busopt.config import RunConfig  # noqa: E402
+from busopt.config import DEFAULT_COMPARISONS, RunConfig  # noqa: E402
 from busopt.optimize import OptimizeSettings, run_optimize  # noqa: E402
 from busopt.road import CosineSection, Route  # noqa: E402
 from busopt.simulate import SolverOptions  # noqa: E402
@@ -207,10 +207,10 @@ def stiffness_case(quick: bool, repeats: int) -> dict:
     if quick:  # the tests' smoke run: a smaller search, same code paths
         settings = OptimizeSettings(speeds=(SPEED,), sag_bounds=SAG, travel_max=TRAVEL, scan_points=9, starts=2)
     t0 = time.perf_counter()
-    cold = run_optimize(cfg, settings)
+    cold = run_optimize(cfg, settings, comparisons=DEFAULT_COMPARISONS)
     cold_s = time.perf_counter() - t0
     # --quick: the cold run stands in for the warm ones (the builds are a small part of it)
-    result, times = (cold, [cold_s]) if quick else timed(lambda: run_optimize(cfg, settings), repeats)
+    result, times = (cold, [cold_s]) if quick else timed(lambda: run_optimize(cfg, settings, comparisons=DEFAULT_COMPARISONS), repeats)
     box = [(bus.mass * bus.cg_to_rear_axle / bus.wheelbase * G / SAG[1], bus.mass * bus.cg_to_rear_axle / bus.wheelbase * G / SAG[0]),
            (bus.mass * bus.cg_to_front_axle / bus.wheelbase * G / SAG[1], bus.mass * bus.cg_to_front_axle / bus.wheelbase * G / SAG[0])]
     def summary(result, times, cold_s):
@@ -222,7 +222,7 @@ def stiffness_case(quick: bool, repeats: int) -> dict:
 
     methods = {"busopt": summary(result, times, cold_s)}
     fast = OptimizeSettings(speeds=(SPEED,), sag_bounds=SAG, travel_max=TRAVEL, scan_points=9, starts=1)
-    fast_result, fast_times = timed(lambda: run_optimize(cfg, fast), repeats)
+    fast_result, fast_times = timed(lambda: run_optimize(cfg, fast, comparisons=DEFAULT_COMPARISONS), repeats)
     methods["busopt fast"] = summary(fast_result, fast_times, None)
     crossing = ScipyCrossing(bus)
     g_scale = 1e5

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from . import __version__, interrupt
 from .bus import ParameterError
-from .config import load_config
+from .config import DEFAULT_COMPARISONS, PAPER_REAR_SEAT_CLAIM, load_config
 from .outputs import default_output_path, output_folder, write_json
 from .comfort import UNITS
 from .simulate import simulate
@@ -155,7 +155,7 @@ def cmd_comfort(args) -> int:
     out, report = _write_outputs(
         args, "comfort",
         lambda: run_comfort(cfg.bus, cfg.route, cfg.speeds, cfg.seats, cfg.model, cfg.tail, cfg.options,
-                            cfg.criterion, progress=_progress),
+                            cfg.criterion, progress=_progress, claim=PAPER_REAR_SEAT_CLAIM),
         write_comfort_outputs)
     _print_warnings([w for run in report["runs"] for w in run["warnings"]])
     if args.json:
@@ -171,7 +171,8 @@ def cmd_optimize(args) -> int:
 
     cfg = _load(args)
     # cfg.optimize carries [speed_limit] too: the speed range and tolerance of "max-speed-limit".
-    out, result = _write_outputs(args, "optimize", lambda: run_optimize(cfg, cfg.optimize, progress=_progress),
+    out, result = _write_outputs(args, "optimize", lambda: run_optimize(cfg, cfg.optimize, progress=_progress,
+                                                                     comparisons=DEFAULT_COMPARISONS),
                                  write_optimize_outputs)
     if args.json:
         print(json.dumps(result, indent=2))

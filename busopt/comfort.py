@@ -61,18 +61,19 @@ from .simulate import (
     SimulationResult,
     SolverOptions,
     hermite_peak,
-    check_seats,
     seat_integrals,
     seat_name,
     simulate,
     weighted_crossing_function,
 )
+from .validation import check_keys, check_on_body, choice, number
 from .weighting import weighting_response
 
 __all__ = [
     "COMFORT_BANDS",
     "LABEL_RULE",
     "METRIC_KEYS",
+    "REAR_SEAT_CLAIM",
     "ComfortCriterion",
     "comfort_label",
     "comfort_metrics",
@@ -173,13 +174,9 @@ class ComfortCriterion:
     limit: float = 0.5
 
     def __post_init__(self):
-        if self.metric not in _METRIC_FIELD:
-            raise ParameterError(
-                f"comfort.metric = {self.metric!r}; allowed values are {', '.join(_METRIC_FIELD)}"
-            )
+        choice("comfort", "metric", self.metric, _METRIC_FIELD)
         value = self.limit
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ParameterError(f"comfort.limit must be a number in {self.unit}, got {value!r}")
+        number("comfort", "limit", value, self.unit)
         if value <= 0:
             raise ParameterError(f"comfort.limit = {value!r} must be > 0 ({self.unit})")
         object.__setattr__(self, "limit", float(value))
@@ -190,9 +187,7 @@ class ComfortCriterion:
         if not isinstance(table, dict):
             raise ParameterError(f"[comfort] must be a table with keys limit, metric, got {table!r}")
         allowed = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(table) - allowed)
-        if unknown:
-            raise ParameterError(f"unknown key comfort.{unknown[0]}; allowed keys are {', '.join(sorted(allowed))}")
+        check_keys("comfort", table, allowed)
         return cls(**table)
 
     @property
@@ -492,6 +487,10 @@ def _profile(result: SimulationResult, xs: np.ndarray, window: str = "all") -> d
     return m
 
 
+#: How ``rear_seats.statement`` names the advice it tests, unless told (:func:`run_comfort`).
+REAR_SEAT_CLAIM = "the advice 'avoid the rear seats'"
+
+
 def _rear_seat_verdict(rows: list[dict], first: float, last: float) -> dict:
     """Compare the rear third of the rows with the front third, for each speed and metric."""
     third = (last - first) / 3
@@ -517,6 +516,7 @@ def run_comfort(
     bus_name: str | None = None,
     pitch: float = 0.8,
     map_spacing: float = 0.1,
+    claim: str = REAR_SEAT_CLAIM,
 ) -> dict:
     """Every comfort metric at every seat row, for each speed: the content of ``comfort.json``.
 
@@ -540,6 +540,9 @@ def run_comfort(
         Row spacing of the default rows [m].
     map_spacing : float
         Spacing of the fine seat-map curve along the body [m].
+    claim : str
+        How ``rear_seats.statement`` names the advice it tests (the CLI passes
+        :data:`busopt.config.PAPER_REAR_SEAT_CLAIM`).
 
     Returns
     -------
@@ -564,7 +567,7 @@ def run_comfort(
             raise ParameterError(f"speed = {v!r} m/s must be a positive number")
     configured = bool(seats)
     seats = tuple(seats) if configured else default_seat_rows(bus, pitch)
-    check_seats(bus, seats)
+    check_on_body(seats, bus.body_range)
     first, last = bus.body_range
     n_map = max(2, int(math.ceil((last - first) / map_spacing)) + 1)
     xs_map = np.linspace(first, last, n_map)
@@ -593,7 +596,7 @@ def run_comfort(
             progress(f"comfort v = {v:g} m/s ({i}/{len(speeds)}) in {time.perf_counter() - start:.3f} s")
 
     overall = _rank_overall(runs, names, criterion)
-    verdict = _verdict(runs, groups, criterion, _bus_label(bus, bus_name), ", ".join(route.names))
+    verdict = _verdict(runs, groups, criterion, f"{_bus_label(bus, bus_name)} on {', '.join(route.names)}", claim)
     return {
         "command": "comfort",
         "units": UNITS,
@@ -671,7 +674,10 @@ def _rank_overall(runs: list[dict], names: list[str], criterion: ComfortCriterio
 VERDICT_MARGIN = 0.05
 
 
-def _verdict(runs: list[dict], groups: dict, criterion: ComfortCriterion, bus_label: str, road: str) -> dict:
+def _verdict(runs: list[dict], groups: dict, criterion: ComfortCriterion, subject: str, claim: str) -> dict:
+    """Whether the rear rows are worse than the front rows, per speed and metric and in one
+    sentence, "SUBJECT: CLAIM holds at ...": a general seat comparison (rear third against front
+    third of the body); ``claim`` names the advice it tests."""
     rule = (
         "'avoid the rear seats' holds at a speed when the rows in the rear third of the body are, on average, "
         f"worse than the rows in the front third by more than {VERDICT_MARGIN:.0%} in the criterion's metric "
@@ -712,7 +718,7 @@ def _verdict(runs: list[dict], groups: dict, criterion: ComfortCriterion, bus_la
         if by["no clear difference"]:
             parts.append(f"shows no clear difference (within {VERDICT_MARGIN:.0%}) at {fmt(by['no clear difference'])}")
         tail = "; ".join(parts) + f", {what}"
-    statement = f"{bus_label} on {road}: the paper's advice 'avoid the rear seats' {tail}."
+    statement = f"{subject}: {claim} {tail}."
     return {"rule": rule, "metric": criterion.metric, "front_rows": groups["front"], "rear_rows": groups["rear"],
             "per_speed": per_speed, "holds_at": by["holds"], "fails_at": by["does not hold"],
             "unclear_at": by["no clear difference"], "statement": statement}

@@ -11,7 +11,6 @@ before any of this, so an error in one names its key like an error in the file.
 from __future__ import annotations
 
 import dataclasses
-import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,11 +21,13 @@ from .models import MODELS
 from .optimize.settings import OptimizeSettings
 from .road import Bump, CosineSection, Hump, Profile, Route, Table
 from .simulate import SolverOptions
+from .validation import check_keys, check_on_body, number
 from .validity import check_speed
 from .speed_limit import SpeedLimitSettings
 
 __all__ = ["ConfigError", "RunConfig", "load_config", "parse_route", "parse_override", "apply_overrides",
-           "DEFAULT_ROAD", "SECTIONS"]
+           "DEFAULT_ROAD", "DEFAULT_COMPARISONS", "PAPER_REAR_SEAT_CLAIM",
+           "SECTIONS"]
 
 
 class ConfigError(ParameterError):
@@ -40,6 +41,17 @@ class ConfigError(ParameterError):
 #: make the section (21.2 m) longer than the wheelbase, as the paper's condition II requires.
 DEFAULT_ROAD = {"type": "cosine-section", "amplitude": 0.03, "wavelength": 10.6, "periods": 2}
 DEFAULT_SPEEDS = (4.0, 6.0, 8.0, 10.0)
+#: How ``busopt comfort`` names the advice its rear-seat verdict tests (the ``claim`` of
+#: :func:`busopt.comfort.run_comfort`): the paper's, as the defaults are the paper's case.
+PAPER_REAR_SEAT_CLAIM = "the paper's advice 'avoid the rear seats'"
+#: The designs ``busopt optimize`` reports beside its optimum, (name, k_front, k_rear) [N/m]: the
+#: paper's Table 6 stiffness groups, as the default bus and road are the paper's. The library
+#: (:func:`busopt.optimize.run_optimize`) takes such a list and knows none itself.
+DEFAULT_COMPARISONS = (
+    ("paper low ratio 150/100 kN/m", 150_000.0, 100_000.0),
+    ("paper medium ratio 150/150 kN/m", 150_000.0, 150_000.0),
+    ("paper high ratio 100/150 kN/m", 100_000.0, 150_000.0),
+)
 #: Every top-level table a config may hold; every command accepts all of them.
 SECTIONS = ("bus", "seats", "road", "roads", "run", "comfort", "speed_limit", "optimize")
 
@@ -103,18 +115,13 @@ class RunConfig:
         return tuple(self.seats) if self.seats is not None else self.bus.default_seats()
 
 
+# The shared checks (busopt.validation), raising ConfigError: the error is the file's.
 def _check_keys(section: str, table: dict, allowed: set) -> None:
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise ConfigError(
-            f"unknown key {section}.{unknown[0]}; allowed keys are {', '.join(sorted(allowed))}"
-        )
+    check_keys(section, table, allowed, error=ConfigError)
 
 
 def _number(section: str, key: str, value, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(f"{section}.{key} must be a number in {unit}, got {value!r}")
-    return float(value)
+    return number(section, key, value, unit, error=ConfigError)
 
 
 def _bus(table: dict) -> Bus:
@@ -246,18 +253,7 @@ def load_config(path=None, *, overrides=()) -> RunConfig:
     ConfigError, ParameterError
         With a one-line message naming the key and the problem.
     """
-    data, base_dir = {}, Path.cwd()
-    if path is not None:
-        path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text())
-        except FileNotFoundError:
-            raise ConfigError(f"config file {str(path)!r} not found") from None
-        except tomllib.TOMLDecodeError as err:
-            raise ConfigError(f"config file {str(path)!r} is not valid TOML: {err}") from None
-        except (OSError, UnicodeDecodeError) as err:
-            raise ConfigError(f"cannot read config file {str(path)!r}: {err}") from None
-        base_dir = path.parent
+    data, base_dir = ({}, Path.cwd()) if path is None else (_read(Path(path)), Path(path).parent)
     data = apply_overrides(data, overrides)
     _check_keys("config", data, set(SECTIONS))
     for name in SECTIONS:
@@ -266,30 +262,62 @@ def load_config(path=None, *, overrides=()) -> RunConfig:
             raise ConfigError(f"{name} must be {kind}, got {data[name]!r}")
 
     bus = _bus(data.get("bus", {}))
+    seats = _seat_positions(data.get("seats", {}))
+    routes = _routes(data, base_dir)
+    model, speeds, tail, options = _run(dict(data.get("run", {})))
+    check_on_body(seats or (), bus.body_range, "seats.positions", error=ConfigError)
+    if model == "paper" and (bus.c_front or bus.c_rear):
+        raise ConfigError("run.model = 'paper' has no dampers: set bus.c_front = bus.c_rear = 0 or use 'halfcar'")
+    criterion = ComfortCriterion.from_table(data.get("comfort", {}))
+    speed_limit = SpeedLimitSettings.from_table(data.get("speed_limit"))
+    optimize = OptimizeSettings.from_table(data.get("optimize"), speed_limit)
+    extra = {name: data[name] for name in ("speed_limit", "optimize") if name in data}
+    return RunConfig(bus, seats, routes[0], routes, model, speeds, tail, options, criterion, extra,
+                     speed_limit, optimize)
 
-    seats_table = data.get("seats", {})
-    _check_keys("seats", seats_table, {"positions"})
-    seats = seats_table.get("positions")
-    if seats is not None:
-        if not isinstance(seats, list):
-            raise ConfigError(f"seats.positions must be a list of positions in m, got {seats!r}")
-        seats = tuple(seats)
-        for pos in seats:
-            _number("seats", "positions", pos, "m")
 
+def _read(path: Path) -> dict:
+    """The TOML tables of the file at ``path`` (a ConfigError names the file when it cannot be used)."""
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"config file {str(path)!r} not found") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"config file {str(path)!r} is not valid TOML: {err}") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ConfigError(f"cannot read config file {str(path)!r}: {err}") from None
+
+
+def _seat_positions(table: dict) -> tuple | None:
+    """``[seats] positions`` as a tuple of numbers [m], or None without it (on the body: checked later)."""
+    _check_keys("seats", table, {"positions"})
+    seats = table.get("positions")
+    if seats is None:
+        return None
+    if not isinstance(seats, list):
+        raise ConfigError(f"seats.positions must be a list of positions in m, got {seats!r}")
+    seats = tuple(seats)
+    for pos in seats:
+        _number("seats", "positions", pos, "m")
+    return seats
+
+
+def _routes(data: dict, base_dir: Path) -> tuple:
+    """The config's roads: ``[[roads]]``, else ``[road]``, else :data:`DEFAULT_ROAD`."""
     if "road" in data and "roads" in data:
         raise ConfigError("give either [road] or [[roads]], not both")
-    if "roads" in data:
-        if not isinstance(data["roads"], list) or not data["roads"]:
-            raise ConfigError("[[roads]] must be a non-empty array of road tables")
-        for i, table in enumerate(data["roads"], start=1):
-            if not isinstance(table, dict):
-                raise ConfigError(f"roads[{i}] must be a road table ([[roads]]), got {table!r}")
-        routes = tuple(parse_route(table, base_dir) for table in data["roads"])
-    else:
-        routes = (parse_route(data.get("road", DEFAULT_ROAD), base_dir),)
+    if "roads" not in data:
+        return (parse_route(data.get("road", DEFAULT_ROAD), base_dir),)
+    if not isinstance(data["roads"], list) or not data["roads"]:
+        raise ConfigError("[[roads]] must be a non-empty array of road tables")
+    for i, table in enumerate(data["roads"], start=1):
+        if not isinstance(table, dict):
+            raise ConfigError(f"roads[{i}] must be a road table ([[roads]]), got {table!r}")
+    return tuple(parse_route(table, base_dir) for table in data["roads"])
 
-    run = dict(data.get("run", {}))
+
+def _run(run: dict) -> tuple:
+    """The ``[run]`` table (a copy; its keys are consumed) as (model, speeds [m/s], tail [m], SolverOptions)."""
     option_keys = {f.name for f in dataclasses.fields(SolverOptions)}
     _check_keys("run", run, {"model", "speeds", "tail"} | option_keys)
     model = run.pop("model", "halfcar")
@@ -306,20 +334,4 @@ def load_config(path=None, *, overrides=()) -> RunConfig:
     tail = _number("run", "tail", run.pop("tail", 20.0), "m")
     if tail < 0:
         raise ConfigError(f"run.tail = {tail:g} m must be >= 0")
-    options = SolverOptions(**run)
-
-    first, last = bus.body_range
-    for pos in seats or ():
-        if not first <= pos <= last:
-            raise ConfigError(
-                f"seats.positions contains {pos!r} m, off the body; allowed range is "
-                f"[{first:g}, {last:g}] m behind the front axle"
-            )
-    if model == "paper" and (bus.c_front or bus.c_rear):
-        raise ConfigError("run.model = 'paper' has no dampers: set bus.c_front = bus.c_rear = 0 or use 'halfcar'")
-    criterion = ComfortCriterion.from_table(data.get("comfort", {}))
-    speed_limit = SpeedLimitSettings.from_table(data.get("speed_limit"))
-    optimize = OptimizeSettings.from_table(data.get("optimize"), speed_limit)
-    extra = {name: data[name] for name in ("speed_limit", "optimize") if name in data}
-    return RunConfig(bus, seats, routes[0], routes, model, speeds, tail, options, criterion, extra,
-                     speed_limit, optimize)
+    return model, speeds, tail, SolverOptions(**run)

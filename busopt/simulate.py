@@ -46,6 +46,7 @@ from .bus import Bus, ParameterError
 from .models import MODELS
 from .models.common import PARAMETER_FIELDS, ModelParameters, RoadInput, parameter_vector
 from .road import FLAT, Route, Segment, as_route
+from .validation import check_on_body
 from .validity import check_speed, response_warnings, road_warnings
 from .weighting import weighting_state_space
 
@@ -62,7 +63,6 @@ __all__ = [
     "seat_integrals",
     "INTEGRAL_NAMES",
     "seat_name",
-    "check_seats",
 ]
 
 # Rows of the per-sample output matrix of a crossing function.
@@ -838,17 +838,6 @@ def seat_name(position) -> str:
     return f"seat@{position}"
 
 
-def check_seats(bus: Bus, seats) -> None:
-    """Raise :class:`ParameterError` (one line) for a seat position that is not on the body."""
-    first, last = bus.body_range
-    for pos in seats:
-        if isinstance(pos, bool) or not isinstance(pos, (int, float)) or not first <= pos <= last:
-            raise ParameterError(
-                f"seat position {pos!r} m is off the body; allowed range is [{first:g}, {last:g}] m "
-                "behind the front axle"
-            )
-
-
 @functools.lru_cache(maxsize=64)
 def _sample_grid(phases: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Read-only ``x``, phase label and phase index of every sample, shared by all speeds."""
@@ -930,7 +919,7 @@ def simulate(
         raise ParameterError(
             "model 'paper' has no dampers: set bus.c_front = bus.c_rear = 0 or use model 'halfcar'"
         )
-    check_seats(bus, seats)
+    check_on_body(seats, bus.body_range)
     L = bus.wheelbase
     phases = plan_phases(route, L, tail, options)
     structure, road_vec = crossing_inputs(phases)

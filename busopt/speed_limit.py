@@ -49,6 +49,7 @@ from .comfort import ComfortCriterion
 from .models.common import parameter_vector
 from .comfort import crossing_comfort_function
 from .simulate import OUTPUT_ROW, crossing_function, crossing_inputs, hermite_peak, plan_phases, seat_name
+from .validation import check_keys, check_on_body, choice, number, seat_list, whole
 from .validity import check_speed, road_warnings
 
 
@@ -141,36 +142,6 @@ def _chunk_size(n: int) -> int:
     return math.ceil(n / calls)
 
 
-def _check_keys(section: str, table: dict, allowed) -> None:
-    unknown = sorted(set(table) - set(allowed))
-    if unknown:
-        raise ParameterError(f"unknown key {section}.{unknown[0]}; allowed keys are {', '.join(sorted(allowed))}")
-
-
-def _number(section: str, key: str, value, unit: str, *, positive=False, nonnegative=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ParameterError(f"{section}.{key} must be a number in {unit}, got {value!r}")
-    if positive and value <= 0:
-        raise ParameterError(f"{section}.{key} = {value!r} {unit} must be > 0")
-    if nonnegative and value < 0:
-        raise ParameterError(f"{section}.{key} = {value!r} {unit} must be >= 0")
-    return float(value)
-
-
-def _seats(section: str, value) -> tuple | None:
-    if value is None:
-        return None
-    if not isinstance(value, (list, tuple)) or not value:
-        raise ParameterError(f"{section}.seats must be a non-empty list of seat positions in m, got {value!r}")
-    return tuple(_number(section, "seats", s, "m") for s in value)
-
-
-def _metric(section: str, key: str, value, allowed=METRICS) -> str:
-    if value not in allowed:
-        raise ParameterError(f"{section}.{key} = {value!r}; allowed values are {', '.join(allowed)}")
-    return value
-
-
 @dataclass(frozen=True)
 class SpeedLimitSettings:
     """The ``[speed_limit]`` section: the comfort criterion and how the limit is located.
@@ -212,18 +183,18 @@ class SpeedLimitSettings:
     def __post_init__(self):
         s = "speed_limit"
         if self.limit is not None:
-            _number(s, "limit", self.limit, "m/s^2", positive=True)
+            number(s, "limit", self.limit, "m/s^2", positive=True)
         if self.metric is not None:
-            _metric(s, "metric", self.metric)
+            choice(s, "metric", self.metric, METRICS)
         if self.seats is not None:
-            object.__setattr__(self, "seats", _seats(s, self.seats))
-        _number(s, "v_min", self.v_min, "m/s", positive=True)
-        _number(s, "v_max", self.v_max, "m/s", positive=True)
+            object.__setattr__(self, "seats", seat_list(s, self.seats))
+        number(s, "v_min", self.v_min, "m/s", positive=True)
+        number(s, "v_max", self.v_max, "m/s", positive=True)
         check_speed(self.v_max, "speed_limit.v_max")
         if self.v_min >= self.v_max:
             raise ParameterError(f"speed_limit.v_min = {self.v_min:g} m/s must be below v_max = {self.v_max:g} m/s")
-        _number(s, "scan_step", self.scan_step, "m/s", positive=True)
-        _number(s, "tolerance", self.tolerance, "m/s", positive=True)
+        number(s, "scan_step", self.scan_step, "m/s", positive=True)
+        number(s, "tolerance", self.tolerance, "m/s", positive=True)
         # Below these the scan grows past ~20 000 speeds, or the bracket past what the
         # criterion's own accuracy (reltol 1e-10) can locate.
         for key, low in (("scan_step", MIN_SCAN_STEP), ("tolerance", MIN_TOLERANCE)):
@@ -233,14 +204,13 @@ class SpeedLimitSettings:
             raise ParameterError(
                 f"speed_limit.tolerance = {self.tolerance:g} m/s must not exceed scan_step = {self.scan_step:g} m/s"
             )
-        if isinstance(self.max_iterations, bool) or not isinstance(self.max_iterations, int) or self.max_iterations < 1:
-            raise ParameterError(f"speed_limit.max_iterations = {self.max_iterations!r} must be a whole number >= 1")
+        whole(s, "max_iterations", self.max_iterations, 1)
 
     @classmethod
     def from_table(cls, table: dict | None) -> "SpeedLimitSettings":
         """Parse a ``[speed_limit]`` TOML table; unknown keys are an error."""
         table = dict(table or {})
-        _check_keys("speed_limit", table, {f.name for f in dataclasses.fields(cls)})
+        check_keys("speed_limit", table, {f.name for f in dataclasses.fields(cls)})
         return cls(**table)
 
     def criterion(self, cfg) -> ComfortCriterion:
@@ -646,12 +616,7 @@ def _criterion_seats(cfg, seats) -> tuple:
         seats = cfg.seat_positions
     if not seats:
         raise ParameterError("speed_limit needs at least one seat: set [seats] positions or speed_limit.seats")
-    first, last = cfg.bus.body_range
-    for pos in seats:
-        if not first <= pos <= last:
-            raise ParameterError(
-                f"speed_limit.seats contains {pos!r} m, off the body; allowed range is [{first:g}, {last:g}] m"
-            )
+    check_on_body(seats, cfg.bus.body_range, "speed_limit.seats", range_unit="m")
     return seats
 
 

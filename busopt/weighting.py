@@ -54,6 +54,8 @@ from typing import Mapping
 
 import numpy as np
 
+from .bus import ParameterError
+
 __all__ = [
     "WEIGHTINGS",
     "WeightingParameters",
@@ -114,7 +116,7 @@ class WeightingParameters:
         for f in fields(self):
             value = getattr(self, f.name)
             if not isinstance(value, (int, float)) or isinstance(value, bool) or math.isnan(value):
-                raise ValueError(
+                raise ParameterError(
                     f"WeightingParameters.{f.name} = {value!r}: must be a real number "
                     f"[{f.metadata['unit']}]"
                 )
@@ -122,33 +124,33 @@ class WeightingParameters:
         for name in ("f1", "f2"):
             value = getattr(self, name)
             if not (0.0 < value < math.inf):
-                raise ValueError(
+                raise ParameterError(
                     f"WeightingParameters.{name} = {value!r} Hz: must be finite and > 0"
                 )
         for name in ("f3", "f4", "f5", "f6"):
             value = getattr(self, name)
             if not value > 0.0:
-                raise ValueError(
+                raise ParameterError(
                     f"WeightingParameters.{name} = {value!r} Hz: must be > 0 (math.inf for "
                     "an absent stage)"
                 )
         for name in ("Q1", "Q2", "Q4", "Q5", "Q6", "K"):
             value = getattr(self, name)
             if not (0.0 < value < math.inf):
-                raise ValueError(
+                raise ParameterError(
                     f"WeightingParameters.{name} = {value!r}: must be finite and > 0"
                 )
         if not self.f1 < self.f2:
-            raise ValueError(
+            raise ParameterError(
                 f"WeightingParameters.f1 = {self.f1!r} Hz must be below f2 = {self.f2!r} Hz"
             )
         if math.isinf(self.f4) and not math.isinf(self.f3):
-            raise ValueError(
+            raise ParameterError(
                 f"WeightingParameters.f3 = {self.f3!r} Hz with f4 = inf: the a-v transition "
                 "would be improper; use f3 = f4 = inf for no transition stage"
             )
         if math.isinf(self.f5) != math.isinf(self.f6):
-            raise ValueError(
+            raise ParameterError(
                 f"WeightingParameters.f5 = {self.f5!r} Hz, f6 = {self.f6!r} Hz: the upward "
                 "step needs both finite, or both inf for no step stage"
             )
@@ -186,7 +188,7 @@ def _parameters(name: str) -> WeightingParameters:
         return WEIGHTINGS[name]
     except (KeyError, TypeError):
         allowed = ", ".join(repr(k) for k in sorted(WEIGHTINGS))
-        raise ValueError(f"unknown weighting {name!r}; allowed names: {allowed}") from None
+        raise ParameterError(f"unknown weighting {name!r}; allowed names: {allowed}") from None
 
 
 # ---------------------------------------------------------------------------
@@ -233,16 +235,16 @@ def weighting_response(name: str, f_hz) -> np.ndarray:
 
     Raises
     ------
-    ValueError
+    ParameterError
         Unknown ``name``, or a non-finite / non-real frequency.
     """
     p = _parameters(name)
     f = np.asarray(f_hz)
     if np.iscomplexobj(f) or not np.issubdtype(f.dtype, np.number):
-        raise ValueError(f"f_hz must be real frequencies in Hz, got dtype {f.dtype}")
+        raise ParameterError(f"f_hz must be real frequencies in Hz, got dtype {f.dtype}")
     f = f.astype(float)
     if not np.all(np.isfinite(f)):
-        raise ValueError("f_hz must be finite frequencies in Hz")
+        raise ParameterError("f_hz must be finite frequencies in Hz")
     s = 2j * np.pi * f
     h = np.full(f.shape, p.K, dtype=complex)
     for _, w, q, (b2, b1, b0) in _sections(p):
@@ -269,7 +271,7 @@ def weighting_transfer_function(name: str) -> tuple[np.ndarray, np.ndarray]:
 
     Raises
     ------
-    ValueError
+    ParameterError
         Unknown ``name``.
     """
     p = _parameters(name)
@@ -348,7 +350,7 @@ def weighting_state_space(name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
     Raises
     ------
-    ValueError
+    ParameterError
         Unknown ``name``.
     """
     p = _parameters(name)

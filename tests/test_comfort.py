@@ -365,7 +365,8 @@ def test_seat_map_curve_passes_through_the_rows(report):
 def test_rear_seat_verdict_is_stated_per_speed(report):
     verdict = report["rear_seats"]
     assert sorted(verdict["holds_at"] + verdict["fails_at"] + verdict["unclear_at"]) == [5.0, 9.0]
-    assert verdict["statement"].startswith("city-bus-12m on cosine-section: the paper's advice 'avoid the rear seats'")
+    # the library names no source for the advice; the CLI names the paper's (tests/test_layout.py)
+    assert verdict["statement"].startswith("city-bus-12m on cosine-section: the advice 'avoid the rear seats' holds")
     for entry in verdict["per_speed"]:
         m = entry["weighted_rms"]
         assert entry["holds"] == (m["rear"] >= 1.05 * m["front"]) and m["ratio"] == pytest.approx(m["rear"] / m["front"])

@@ -10,9 +10,8 @@ from conftest import run_benchmark_quick
 
 from busopt.bus import Bus, ParameterError
 from busopt.comfort import ComfortCriterion
-from busopt.config import RunConfig
+from busopt.config import DEFAULT_COMPARISONS, RunConfig
 from busopt.optimize import (
-    TABLE6_PAIRS,
     LoadCase,
     OptimizeSettings,
     Run,
@@ -271,13 +270,14 @@ def test_sag_multiplier_is_the_price_of_the_bound():
 
 
 def test_result_fields_comparisons_and_outputs(tmp_path):
-    result = run_optimize(_cfg(speeds=(5.0, 7.0)), OptimizeSettings(scan_points=5, starts=1, start_from_bus=True))
+    result = run_optimize(_cfg(speeds=(5.0, 7.0)), OptimizeSettings(scan_points=5, starts=1, start_from_bus=True),
+                          comparisons=DEFAULT_COMPARISONS)
     for key in ("success", "status", "message", "k_front", "k_rear", "ratio", "c_front", "c_rear", "objective",
                 "constraints", "iterations", "seconds", "start_won", "starts", "comparisons"):
         assert key in result
     assert {s["label"] for s in result["starts"]} == {"scan 1", "bus"}
     names = [c["name"] for c in result["comparisons"]]
-    assert names == ["start (config bus)"] + [name for name, _, _ in TABLE6_PAIRS]
+    assert names == ["start (config bus)"] + [name for name, _, _ in DEFAULT_COMPARISONS]
     for comp in result["comparisons"][1:]:
         assert comp["objective"] >= result["objective"] or not comp["feasible"]
     constraint = result["constraints"][0]

@@ -23,7 +23,7 @@ import math
 import numpy as np
 import pytest
 
-from busopt.models.paper_closed_form import (
+from busopt_studies.paper.closed_form import (
     paper_closed_form,
     paper_closed_form_condition,
     paper_condition_ii_coefficients,

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from busopt.bus import Bus
-from busopt.models.paper_closed_form import paper_closed_form, paper_closed_form_condition
+from busopt_studies.paper.closed_form import paper_closed_form, paper_closed_form_condition
 from busopt.simulate import SolverOptions, crossing_inputs, plan_phases, simulate
 from busopt_studies.paper import run_paper_study
 from busopt_studies.paper.fit import FitSpec, SAMPLE_ROWS, fit, sample_function, symbolic_road_vector, verify
@@ -340,7 +340,7 @@ def test_halfcar_modes_are_eigenfrequencies():
     K = np.array([[2 * k, k * (b - c)], [k * (b - c), k * (b * b + c * c)]])
     for omega in w:
         assert np.linalg.det(K - omega**2 * np.diag([m, I])) == pytest.approx(0.0, abs=1e-6 * np.linalg.det(K))
-    from busopt.models.paper_closed_form import paper_omega
+    from busopt_studies.paper.closed_form import paper_omega
 
     assert paper_model_frequency(BUS) == pytest.approx(paper_omega(k, m, b, c), rel=1e-12)
 

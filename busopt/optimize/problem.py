@@ -14,6 +14,7 @@ from ..loads import GRAVITY
 from ..models.common import parameter_vector
 from ..simulate import hermite_peak, seat_name
 from ..speed_limit import SCAN_RELTOL, Crossing, road_names, scan_options
+from ..validation import check_on_body
 from .settings import OptimizeSettings
 
 #: The design variables a run may free, in the order of a design 4-vector.
@@ -105,11 +106,7 @@ class Problem:
         if not comfort_seats:
             raise ParameterError("optimize needs at least one seat: set [seats] positions")
         for key, group in (("comfort_seats", comfort_seats), ("objective_seat", (settings.objective_seat,))):
-            for pos in group:
-                if pos is not None and not first <= pos <= last:
-                    raise ParameterError(
-                        f"optimize.{key} contains {pos!r} m, off the body; allowed range is [{first:g}, {last:g}] m"
-                    )
+            check_on_body(group, (first, last), f"optimize.{key}", range_unit="m")
         self.comfort_seats = tuple(comfort_seats)
         # |a| is linear in the seat position: only the extreme seats can bind.
         self.binding_seats = tuple(sorted({min(comfort_seats), max(comfort_seats)}))

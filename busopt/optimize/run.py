@@ -20,12 +20,6 @@ from .nlp import CANDIDATE_FRACTION, IPOPT_OK, Solver, widen
 from .problem import DESIGN, Problem
 from .settings import OptimizeSettings
 
-#: The paper's Table 6 stiffness groups (front, rear) [N/m].
-TABLE6_PAIRS = (
-    ("paper low ratio 150/100 kN/m", 150_000.0, 100_000.0),
-    ("paper medium ratio 150/150 kN/m", 150_000.0, 150_000.0),
-    ("paper high ratio 100/150 kN/m", 100_000.0, 150_000.0),
-)
 _MAX_ROUNDS = 12
 #: A start is abandoned when its feasible iterate is more than ABANDON_MARGIN above a converged
 #: start's objective and it is either converging there (complementarity below ABANDON_GAP of that
@@ -519,7 +513,7 @@ def _settings_dict(settings: OptimizeSettings) -> dict:
     return out
 
 
-def run_optimize(cfg, settings: OptimizeSettings = OptimizeSettings(), progress=None) -> dict:
+def run_optimize(cfg, settings: OptimizeSettings = OptimizeSettings(), progress=None, *, comparisons=()) -> dict:
     """Optimise the suspension of the config's bus over its scenarios (the ``result.json`` content).
 
     Parameters
@@ -528,6 +522,9 @@ def run_optimize(cfg, settings: OptimizeSettings = OptimizeSettings(), progress=
     settings : OptimizeSettings
     progress : callable(str), optional
         Receives progress lines (scan, each IPOPT start).
+    comparisons : sequence of (name, k_front [N/m], k_rear [N/m])
+        Further designs to report beside the optimum under the same scenarios, with the bus's
+        dampers (the CLI passes :data:`busopt.config.DEFAULT_COMPARISONS`).
 
     Returns
     -------
@@ -536,7 +533,7 @@ def run_optimize(cfg, settings: OptimizeSettings = OptimizeSettings(), progress=
         constraint that could not be met), ``k_front``, ``k_rear`` [N/m], ``ratio``, ``c_front``,
         ``c_rear`` [N s/m], ``objective`` (m/s^2, or m/s for max-speed-limit), ``constraints``
         (name, value, bound, active, multiplier, ...), ``iterations``, ``seconds``, ``start_won``,
-        ``starts``, ``comparisons`` (the paper's Table 6 pairs and the starting design under the
+        ``starts``, ``comparisons`` (the starting design, then each of ``comparisons``, under the
         same scenarios), ``scenarios``, ``landscape`` and ``histories`` (figure data), ``settings``.
         With ``success`` False the design fields hold the best point found.
 
@@ -606,11 +603,10 @@ def run_optimize(cfg, settings: OptimizeSettings = OptimizeSettings(), progress=
                    f"{best_res['label']}; best point {design_text}")
     progress(f"optimize: {message}")
 
-    comparisons = []
     bus_design = p.start_design
-    comparisons.append(run.report_design("start (config bus)", bus_design))
-    for name, kf, kr in TABLE6_PAIRS:
-        comparisons.append(run.report_design(name, np.array([kf, kr, bus_design[2], bus_design[3]])))
+    compared = [run.report_design("start (config bus)", bus_design)]
+    for name, kf, kr in comparisons:
+        compared.append(run.report_design(name, np.array([kf, kr, bus_design[2], bus_design[3]])))
 
     scenario_list = []
     for r in range(len(p.crossings)):
@@ -648,7 +644,7 @@ def run_optimize(cfg, settings: OptimizeSettings = OptimizeSettings(), progress=
         "scan": {"designs": int(scan["designs"].shape[0]), "crossings": scan["crossings"], "seconds": scan["seconds"],
                  "best": {name: float(scan["designs"][scan["minima"][0]][i]) for i, name in enumerate(DESIGN)}
                  if scan["minima"] else None},
-        "comparisons": comparisons,
+        "comparisons": compared,
         "scenarios": scenario_list,
         "model": cfg.model,
         "bus": dataclasses.asdict(cfg.bus),

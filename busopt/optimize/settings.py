@@ -11,7 +11,8 @@ import tempfile
 from dataclasses import dataclass, field
 
 from ..bus import Bus, ParameterError
-from ..speed_limit import BUILD_LOCK, SpeedLimitSettings, _check_keys, _number, _seats
+from ..speed_limit import BUILD_LOCK, SpeedLimitSettings
+from ..validation import check_keys, number, pair, seat_list, whole
 from ..validity import check_speed
 
 OBJECTIVES = ("peak", "comfort", "max-speed-limit")
@@ -96,26 +97,6 @@ def _captured_stdout():
         finally:
             os.dup2(saved, 1)
             os.close(saved)
-
-
-def _pair(section, key, value, unit, *, positive=False, nonnegative=False):
-    if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise ParameterError(f"{section}.{key} must be [lower, upper] in {unit}, got {value!r}")
-    lo = _number(section, f"{key}", value[0], unit)
-    hi = _number(section, f"{key}", value[1], unit)
-    if positive and lo <= 0:
-        raise ParameterError(f"{section}.{key}: lower {lo:g} {unit} must be > 0")
-    if nonnegative and lo < 0:
-        raise ParameterError(f"{section}.{key}: lower {lo:g} {unit} must be >= 0")
-    if lo > hi:
-        raise ParameterError(f"{section}.{key}: lower {lo:g} > upper {hi:g}")
-    return (lo, hi)
-
-
-def _whole(section, key, value, minimum):
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ParameterError(f"{section}.{key} = {value!r} must be a whole number >= {minimum}")
-    return value
 
 
 @dataclass(frozen=True)
@@ -235,36 +216,36 @@ class OptimizeSettings:
         if self.objective not in OBJECTIVES:
             raise ParameterError(f"optimize.objective = {self.objective!r}; allowed values are {', '.join(OBJECTIVES)}")
         if self.objective_seat is not None:
-            _number(s, "objective_seat", self.objective_seat, "m")
+            number(s, "objective_seat", self.objective_seat, "m")
         if self.comfort_seats is not None:
-            object.__setattr__(self, "comfort_seats", _seats(s, self.comfort_seats))
+            object.__setattr__(self, "comfort_seats", seat_list(s, self.comfort_seats))
         if self.speeds is not None:
             if not isinstance(self.speeds, (list, tuple)) or not self.speeds:
                 raise ParameterError(f"optimize.speeds must be a non-empty list of speeds in m/s, got {self.speeds!r}")
-            object.__setattr__(self, "speeds", tuple(_number(s, "speeds", v, "m/s", positive=True) for v in self.speeds))
+            object.__setattr__(self, "speeds", tuple(number(s, "speeds", v, "m/s", positive=True) for v in self.speeds))
             for v in self.speeds:
                 check_speed(v, "optimize.speeds")
-        object.__setattr__(self, "k_front_bounds", _pair(s, "k_front_bounds", self.k_front_bounds, "N/m", positive=True))
-        object.__setattr__(self, "k_rear_bounds", _pair(s, "k_rear_bounds", self.k_rear_bounds, "N/m", positive=True))
-        object.__setattr__(self, "c_front_bounds", _pair(s, "c_front_bounds", self.c_front_bounds, "N s/m", nonnegative=True))
-        object.__setattr__(self, "c_rear_bounds", _pair(s, "c_rear_bounds", self.c_rear_bounds, "N s/m", nonnegative=True))
+        object.__setattr__(self, "k_front_bounds", pair(s, "k_front_bounds", self.k_front_bounds, "N/m", positive=True))
+        object.__setattr__(self, "k_rear_bounds", pair(s, "k_rear_bounds", self.k_rear_bounds, "N/m", positive=True))
+        object.__setattr__(self, "c_front_bounds", pair(s, "c_front_bounds", self.c_front_bounds, "N s/m", nonnegative=True))
+        object.__setattr__(self, "c_rear_bounds", pair(s, "c_rear_bounds", self.c_rear_bounds, "N s/m", nonnegative=True))
         if self.sag_bounds is not None:
-            object.__setattr__(self, "sag_bounds", _pair(s, "sag_bounds", self.sag_bounds, "m", positive=True))
+            object.__setattr__(self, "sag_bounds", pair(s, "sag_bounds", self.sag_bounds, "m", positive=True))
         if self.travel_max is not None:
-            _number(s, "travel_max", self.travel_max, "m", positive=True)
+            number(s, "travel_max", self.travel_max, "m", positive=True)
         if self.frequency_bounds is not None:
-            object.__setattr__(self, "frequency_bounds", _pair(s, "frequency_bounds", self.frequency_bounds, "Hz", positive=True))
+            object.__setattr__(self, "frequency_bounds", pair(s, "frequency_bounds", self.frequency_bounds, "Hz", positive=True))
         for key in ("free_damping", "start_from_bus", "include_config_load", "comfort_constraint"):
             if not isinstance(getattr(self, key), bool):
                 raise ParameterError(f"optimize.{key} = {getattr(self, key)!r} must be true or false")
-        _whole(s, "scan_points", self.scan_points, 2)
-        _whole(s, "scan_points_damping", self.scan_points_damping, 1)
-        _whole(s, "starts", self.starts, 0)
-        _whole(s, "max_iter", self.max_iter, 1)
+        whole(s, "scan_points", self.scan_points, 2)
+        whole(s, "scan_points_damping", self.scan_points_damping, 1)
+        whole(s, "starts", self.starts, 0)
+        whole(s, "max_iter", self.max_iter, 1)
         if self.starts == 0 and not self.start_from_bus:
             raise ParameterError("optimize.starts = 0 with start_from_bus = false leaves IPOPT no start")
         for key, (low, high) in TOLERANCE_RANGES.items():
-            value = _number(s, key, getattr(self, key), "")
+            value = number(s, key, getattr(self, key), "")
             if not low <= value <= high:
                 raise ParameterError(f"optimize.{key} = {value!r} is outside the allowed range [{low:g}, {high:g}]")
         if not isinstance(self.nlpsol_options, dict):
@@ -289,7 +270,7 @@ class OptimizeSettings:
         """
         table = dict(table or {})
         names = {f.name for f in dataclasses.fields(cls)} - {"speed_limit"}
-        _check_keys("optimize", table, names)
+        check_keys("optimize", table, names)
         for key in ("sag_bounds", "travel_max", "frequency_bounds", "objective_seat"):
             if table.get(key, None) is False:
                 table[key] = None
@@ -305,7 +286,7 @@ class OptimizeSettings:
             where = f"optimize.load_cases[{i}]"
             if not isinstance(case, dict):
                 raise ParameterError(f"{where} must be a table with name and bus mass fields")
-            _check_keys(where, case, {"name", *_LOAD_FIELDS})
+            check_keys(where, case, {"name", *_LOAD_FIELDS})
             name = case.get("name", f"load {i}")
             changes = tuple((k, Bus.check_field(k, v, where)) for k, v in case.items() if k != "name")
             parsed.append(LoadCase(str(name), changes))

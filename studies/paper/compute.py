@@ -13,7 +13,7 @@ import numpy as np
 
 from busopt.bus import Bus
 from busopt.loads import axle_load_table, equal_load_acceleration, unloading_accelerations
-from busopt.models.paper_closed_form import paper_omega, paper_peak_table
+from .closed_form import paper_omega, paper_peak_table
 
 from .fit import FitSpec, column_quantity, fit, grid_scan
 from .models import CONDITIONS, RoadParameters, damped, model_peaks, simulate_model, simulated_peaks
@@ -549,6 +549,13 @@ def design_section(bus: Bus, sets: dict, settings: StudySettings, progress=_quie
 # -- the NLP layer (busopt.optimize) ------------------------------------------------------------------
 
 
+def table6_comparisons(pv: dict) -> tuple:
+    """The paper's Table 6 stiffness groups as :func:`busopt.optimize.run_optimize` comparisons,
+    (name, k_front, k_rear) [N/m], named ``paper low ratio 150/100 kN/m`` and so on."""
+    return tuple((f"paper {g['group']} ratio {g['k_front'] / 1e3:g}/{g['k_rear'] / 1e3:g} kN/m", g["k_front"], g["k_rear"])
+                 for g in pv["table6"]["groups"])
+
+
 def nlp_section(bus: Bus, sets: dict, design: dict, settings: StudySettings, progress=_quiet) -> dict:
     """busopt's IPOPT stiffness design against the paper's three groups.
 
@@ -582,7 +589,7 @@ def nlp_section(bus: Bus, sets: dict, design: dict, settings: StudySettings, pro
                     options.update(sag_bounds=None, travel_max=None, k_front_bounds=k_box, k_rear_bounds=k_box)
                 progress(f"NLP layer: {model} on parameter set {name}, {variant}")
                 opt = OptimizeSettings(**options)
-                r = run_optimize(cfg, opt)
+                r = run_optimize(cfg, opt, comparisons=table6_comparisons(pv))
                 entry = {
                     "set": name, "model": model, "variant": variant, "success": r["success"], "status": r["status"],
                     "message": r["message"], "k_front": r["k_front"], "k_rear": r["k_rear"],

@@ -14,7 +14,7 @@ from matplotlib.ticker import NullFormatter
 from matplotlib.figure import Figure
 
 from busopt.bus import Bus
-from busopt.models.paper_closed_form import paper_closed_form
+from .closed_form import paper_closed_form
 from busopt.plotting import MIN_DPI, plot_axle_loads, save_figure
 
 from .compute import SIM_MODELS, bus_of, road_of, spec_by_key

@@ -18,7 +18,7 @@ Parameterisation
 is the paper's ``2ns`` with a whole number of waves ``P = 2n``: ``P`` is not a continuous
 parameter, so each ``P`` in ``periods`` is fitted separately (and ``P s > L`` is required so that
 road condition II exists). For the closed forms the clock of Eq. 26 (``absolute`` or ``phase``, see
-:mod:`busopt.models.paper_closed_form`) is a further discrete choice.
+:mod:`busopt_studies.paper.closed_form`) is a further discrete choice.
 
 Residuals and the non-smooth maximum
 ------------------------------------
@@ -184,7 +184,7 @@ def sample_function(model: str, bus: Bus, h: float, periods: int, n: int, clock:
 
 def _closed_form_samples(bus: Bus, h: float, periods: int, n: int, clock: str, s, k, v):
     """The printed Eqs. 16, 21, 26 and their time derivatives, symbolically (see the module of the
-    closed forms for the derivation; the tests check this against ``paper_closed_form``).
+    closed forms for the derivation; the tests check this against ``closed_form``).
 
     Every printed form is ``u_A = y_A + g``, ``u_B = y_B + (b/c) g``; the net displacement is ``g``.
     """

@@ -3,7 +3,7 @@
 The study sets four evaluations of the same bus and road side by side:
 
 ``closed_form``
-    The paper's printed Eqs. 16, 21, 26 evaluated as printed (:mod:`busopt.models.paper_closed_form`).
+    The paper's printed Eqs. 16, 21, 26 evaluated as printed (:mod:`busopt_studies.paper.closed_form`).
 ``paper``
     busopt's CVODES solution of the paper's ODE (Eq. 11, with Eq. 13 for the rear), with continuity
     of the state across the road conditions.
@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from busopt.bus import Bus
-from busopt.models.paper_closed_form import paper_peak_table
+from .closed_form import paper_peak_table
 from busopt.road import CosineSection, Route
 from busopt.simulate import PointSeries, SimulationResult, SolverOptions, simulate
 

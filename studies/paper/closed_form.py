@@ -1,6 +1,6 @@
 r"""The paper's printed closed-form "solutions", Eqs. (16), (20)–(21), (25)–(26), AS PRINTED.
 
-These expressions are known to be wrong (see ``PAPER.md``, "What the paper leaves out"): they take
+These expressions are known to be wrong (the paper study's ``report.md`` says where): they take
 the particular solution of Eq. (11) as ``y_A`` (which solves Eq. 11 only for ``ω → ∞``), the
 "coefficients" C₁₁ and C₁₃ depend on ``x``, and conditions II and III are fitted to states that
 contradict continuity.  busopt evaluates them exactly as printed so that the paper's figures and
