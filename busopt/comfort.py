@@ -45,19 +45,17 @@ of ISO 2631-1:1997 as we know them; the formulas are the standard's.)
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
 from .bus import PRESETS, Bus, ParameterError
-from .models.common import PARAMETER_FIELDS
+from .crossing import crossing_comfort_function  # noqa: F401  (the engine's, importable from here as before)
+from .models.common import seat_mix
 from .road import Route
 from .simulate import (
-    INTEGRAL_NAMES,
     SimulationResult,
     SolverOptions,
     hermite_peak,
@@ -65,7 +63,6 @@ from .simulate import (
     seat_integrals,
     seat_name,
     simulate,
-    weighted_crossing_function,
 )
 from .weighting import weighting_response
 
@@ -388,42 +385,6 @@ def comfort_metrics_by_window(result: SimulationResult, point, windows=None, cri
     return out
 
 
-# -- differentiable metrics for the optimiser -------------------------------------------------------
-
-
-@functools.lru_cache(maxsize=None)
-def crossing_comfort_function(model_name: str, structure: tuple, integrator_key: tuple, seats: tuple) -> ca.Function:
-    """Whole-crossing comfort metrics of given seats as a differentiable CasADi function.
-
-    ``(bus[8], v, road) -> (weighted_rms, vdv, rms, msdv)``, each ``len(seats) x 1``, with the
-    inputs of :func:`busopt.simulate.weighted_crossing_function` (``structure`` and ``road`` from
-    :func:`busopt.simulate.crossing_inputs`; ``integrator_key`` from
-    ``SolverOptions.weighted_integrator_key``). The crossing lasts
-    ``T = (x_end - x_start) / v``; a_w = sqrt(int a_w^2 / T), VDV = (int a_w^4)^(1/4). Derivatives
-    with respect to the bus, the speed and the road come from CVODES forward sensitivities
-    (checked against central differences in ``tests/test_comfort_derivatives.py``).
-    """
-    crossing = weighted_crossing_function(model_name, structure, integrator_key)
-    bus = ca.MX.sym("bus", len(PARAMETER_FIELDS))
-    speed = ca.MX.sym("v")
-    road = ca.MX.sym("road", crossing.size1_in(2))
-    _, I = crossing(bus, speed, road)  # noqa: E741
-    end = {name: I[k, -1] for k, name in enumerate(INTEGRAL_NAMES)}
-    last = sum(4 + f.n_params + r.n_params for f, r, _ in structure[:-1])
-    duration = (road[last + 1] - road[0]) / speed
-    L = bus[PARAMETER_FIELDS.index("cg_to_front_axle")] + bus[PARAMETER_FIELDS.index("cg_to_rear_axle")]
-    cols = {"aw": [], "vdv": [], "rms": [], "msdv": []}
-    for x_seat in seats:
-        g = seat_integrals(end, x_seat / L)
-        cols["aw"].append(ca.sqrt(g["aw2"] / duration))
-        cols["vdv"].append(g["aw4"] ** 0.25)
-        cols["rms"].append(ca.sqrt(g["a2"] / duration))
-        cols["msdv"].append(ca.sqrt(g["awf2"]))
-    outs = [ca.vertcat(*cols[k]) for k in ("aw", "vdv", "rms", "msdv")]
-    return ca.Function("crossing_comfort", [bus, speed, road], outs, ["bus", "v", "road"],
-                       ["weighted_rms", "vdv", "rms", "msdv"])
-
-
 # -- seat rows ---------------------------------------------------------------------------------------
 
 #: Why 0.8 m is the default seat pitch.
@@ -480,7 +441,7 @@ def _profile(result: SimulationResult, xs: np.ndarray, window: str = "all") -> d
     """Every metric at many body positions at once (vectorised over ``xs``)."""
     front, rear = result.points["front_axle"], result.points["rear_axle"]
     w = (np.asarray(xs, dtype=float) / result.wheelbase)[:, None]
-    mix = lambda a, b: (1 - w) * a + w * b  # noqa: E731
+    mix = lambda a, b: seat_mix(a, b, w)  # noqa: E731
     g = seat_integrals(result.integrals, w)
     m = _metric_arrays(
         result.t, result.window_runs(window),

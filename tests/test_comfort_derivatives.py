@@ -13,7 +13,8 @@ import pytest
 
 from busopt.bus import Bus
 from busopt.comfort import crossing_comfort_function
-from busopt.models.common import PARAMETER_FIELDS, parameter_vector
+from busopt.models import MODELS, parameter_vector
+from busopt.models.common import parameter_names
 from busopt.road import CosineSection, Route
 from busopt.simulate import SolverOptions, crossing_inputs, plan_phases, weighted_crossing_function
 
@@ -39,14 +40,14 @@ def test_weighted_rms_and_vdv_derivatives_match_central_differences(bus, speed):
     first, last = bus.body_range
     seats = (first, 0.5 * (first + last), last)
     metrics = crossing_comfort_function("halfcar", structure, OPTIONS.weighted_integrator_key, seats)
-    theta = ca.MX.sym("theta", len(PARAMETER_FIELDS) + 1)
+    theta = ca.MX.sym("theta", len(parameter_names(MODELS["halfcar"])) + 1)
     out = ca.vertcat(*metrics(theta[:-1], theta[-1], road))  # a_w, VDV, rms, MSDV per seat
     value = ca.Function("value", [theta], [out])
     jac = ca.Function("jacobian_of_value", [theta], [ca.jacobian(out, theta)])
     x0 = np.array([*parameter_vector(bus), speed])
     J = np.asarray(jac(x0))
     scale = np.abs(np.asarray(value(x0)).ravel())
-    names = list(PARAMETER_FIELDS) + ["v"]
+    names = list(parameter_names(MODELS["halfcar"])) + ["v"]
     # (the paper bus has no dampers: a derivative at c = 0 is left to the damped bus, because a
     # central difference there is swamped by solver noise, the damping barely moving the metrics)
     for name in (n for n in CHECKED if x0[names.index(n)] != 0):
@@ -67,7 +68,7 @@ def test_sampled_weighted_acceleration_derivatives_match_central_differences():
     structure, road = crossing_inputs(phases)
     crossing = weighted_crossing_function("halfcar", structure, OPTIONS.weighted_integrator_key)
     theta = ca.MX.sym("theta", 2)  # k_rear, v
-    p = ca.vertcat(*[theta[0] if f == "k_rear" else v for f, v in zip(PARAMETER_FIELDS, parameter_vector(bus))])
+    p = ca.vertcat(*[theta[0] if f == "k_rear" else v for f, v in zip(parameter_names(MODELS["halfcar"]), parameter_vector(bus))])
     y, _ = crossing(p, theta[1], road)
     picks = np.arange(50, y.size2(), 97)
     aw = ca.vertcat(y[12, picks].T, y[13, picks].T)  # a_w front, rear at some samples

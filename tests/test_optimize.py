@@ -107,8 +107,9 @@ def test_static_constraints_formulas():
     vec = [12000.0, 127000.0, 6.0, 3.0, 150e3, 150e3, 0.0, 0.0]
     front, rear = sags(vec)
     assert front == pytest.approx(4000 * 9.81 / 150e3, rel=1e-3) and rear == pytest.approx(8000 * 9.81 / 150e3, rel=1e-3)
-    # the paper model's single mode is its Eq. 12 for equal springs
-    f = frequencies("paper", vec)
+    # the paper model's single mode is its Eq. 12 for equal springs (its own vector, packed by
+    # name: mass, b, c, k_front, k_rear; no pitch inertia, no dampers)
+    f = frequencies("paper", [12000.0, 6.0, 3.0, 150e3, 150e3])
     assert f[0] == f[1] == pytest.approx(9 / math.sqrt(36 + 9) * math.sqrt(150e3 / 12000) / (2 * math.pi))
     # halfcar modes: eigenvalues of M^-1 K
     K = np.array([[300e3, 150e3 * 6 - 150e3 * 3], [150e3 * 6 - 150e3 * 3, 150e3 * 36 + 150e3 * 9]])

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from busopt.bus import Bus, ParameterError
-from busopt.models.common import parameter_vector
+from busopt.models import parameter_vector
 from busopt.road import Bump, CosineSection, Hump, Profile, Route, Table
 from busopt.simulate import SolverOptions, crossing_function, crossing_inputs, plan_phases, simulate
 
@@ -83,7 +83,7 @@ def test_static_equilibrium_stays_put(model):
             if shape.key == "cosine":
                 flat[i + 1] = 0.0
             i += 1 + shape.n_params
-    Y = np.asarray(fn(parameter_vector(PAPER_BUS), 8.0, flat))
+    Y = np.asarray(fn(parameter_vector(PAPER_BUS, model), 8.0, flat))
     assert np.all(Y == 0.0)
 
 

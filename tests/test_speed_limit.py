@@ -7,17 +7,17 @@ import math
 import numpy as np
 import pytest
 
+from busopt.batch import chunk_size
 from busopt.bus import Bus, ParameterError
 from busopt.comfort import ComfortCriterion
 from busopt.config import RunConfig
-from busopt.models.common import parameter_vector
+from busopt.models import parameter_vector
 from busopt.road import CosineSection, Hump, Route
 from busopt.simulate import SolverOptions, hermite_peak, simulate
 from busopt.speed_limit import (
     CHUNK,
     Crossing,
     SpeedLimitSettings,
-    _chunk_size,
     _criterion,
     _refine_crossings,
     comfort_bands,
@@ -100,7 +100,7 @@ def test_batches_dealt_out_to_threads_keep_every_column_in_place():
 
 @pytest.mark.parametrize("n, size", [(1, 1), (77, 77), (CHUNK, CHUNK), (CHUNK + 1, CHUNK // 2 + 1), (169, 85), (3 * CHUNK, CHUNK)])
 def test_batches_are_split_into_equal_calls(n, size):
-    assert _chunk_size(n) == size
+    assert chunk_size(n) == size
     assert math.ceil(n / size) * size - n < math.ceil(n / size)  # at most one padded column per call
 
 

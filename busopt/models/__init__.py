@@ -1,7 +1,61 @@
-"""Vehicle models, each written once, symbolically, in CasADi (one module each)."""
+"""Vehicle models, each written once, symbolically, in CasADi (one module each).
 
+A model is one module that follows the protocol of :mod:`busopt.models.common` plus one line in
+:data:`MODELS`; simulate, comfort, the speed limits and the optimiser take everything
+model-specific from it.
+"""
+
+from ..bus import Bus, ParameterError
 from . import halfcar, paper
+from .common import check_model, pack
 
-MODELS = {halfcar.name: halfcar, paper.name: paper}
+#: The registered models by name.
+MODELS = {}
 
-__all__ = ["MODELS", "halfcar", "paper"]
+
+def register(model) -> None:
+    """Add a model module to :data:`MODELS` (after checking it follows the protocol)."""
+    check_model(model)
+    MODELS[model.name] = model
+
+
+for _module in (halfcar, paper):
+    register(_module)
+
+
+def get_model(name: str):
+    """The model module called ``name``; :class:`ParameterError` (one line) for an unknown one."""
+    try:
+        return MODELS[name]
+    except (KeyError, TypeError):
+        raise ParameterError(f"unknown model {name!r}; allowed values are {', '.join(sorted(MODELS))}") from None
+
+
+def check_dampers(model, c_front: float, c_rear: float, what: str = "model", free: bool = False) -> None:
+    """Refuse dampers for a model that has none (one line naming the model and what to change).
+
+    Parameters
+    ----------
+    model : module
+        The model module.
+    c_front, c_rear : float
+        The bus's damping [N s/m]; non-zero is refused for a model without dampers.
+    what : str
+        Where the model was chosen (``model``; ``run.model`` in a config).
+    free : bool
+        Whether a design would free the damping (``optimize.free_damping``), refused likewise.
+    """
+    if model.accepts_dampers or not (c_front or c_rear or free):
+        return
+    damped = " or ".join(repr(name) for name, m in sorted(MODELS.items()) if m.accepts_dampers)
+    fixed = ", keep optimize.free_damping = false" if free else ""
+    raise ParameterError(f"{what} {model.name!r} has no dampers: set bus.c_front = bus.c_rear = 0{fixed} "
+                         f"or use model {damped}")
+
+
+def parameter_vector(bus: Bus, model: str = "halfcar") -> list[float]:
+    """The bus as the numeric parameter vector of ``model`` (its parameters by name, SI units)."""
+    return pack(get_model(model), bus)
+
+
+__all__ = ["MODELS", "register", "get_model", "check_dampers", "parameter_vector", "halfcar", "paper"]

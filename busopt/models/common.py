@@ -1,47 +1,123 @@
-"""What every model receives and returns, as named symbolic quantities."""
+"""The model protocol: what every model module declares and supplies, and the helpers that use it.
+
+A model is one module (registered in :data:`busopt.models.MODELS`) with
+
+``name`` : str
+    The key users give as ``run.model``.
+``parameters`` : tuple of (str, str)
+    The :class:`~busopt.bus.Bus` fields the model reads, *by name*, with their SI units. They
+    must include ``cg_to_front_axle`` and ``cg_to_rear_axle``: the engine needs the wheelbase to
+    place the rear wheel. The parameter vector of the model's CasADi functions holds them in this
+    order (:func:`pack`, :func:`unpack`); nothing outside the module relies on the order.
+``states`` : tuple of (str, str)
+    State names and units, in the order of the state vector (starting at rest, zero).
+``accepts_dampers`` : bool
+    Whether ``c_front``/``c_rear`` may be non-zero (:func:`check_dampers`).
+``equations(X, road, p)``
+    ``(dX/dt, BodyMotion)``: the state derivative and the absolute motion of the body above each
+    axle, from the state ``X``, the :class:`RoadInput` under each wheel and the parameters ``p``
+    (a namespace: ``p.mass``, ``p.k_front``, ...). CasADi symbols in, CasADi expressions out.
+``natural_frequencies(p)``
+    Undamped body natural frequencies [Hz], lower then upper, on floats or CasADi symbols.
+``static_sags(p)``
+    Static suspension deflection [m] of the front and rear axle under the body's weight, on floats
+    or CasADi symbols.
+
+The body is rigid: any point ``x_seat`` behind the front axle moves as :func:`seat_mix` of the two
+axle points, and the suspension deflection is :func:`deflection` of an axle point over its road.
+"""
 
 from __future__ import annotations
 
-from dataclasses import astuple, dataclass, fields
+from dataclasses import astuple, dataclass
+from types import SimpleNamespace
 
 import casadi as ca
 
-from ..bus import Bus
+from ..bus import Bus, ParameterError
 
-#: The bus fields a model sees, in the order of the parameter vector.
-PARAMETER_FIELDS = (
-    "mass",
-    "pitch_inertia",
-    "cg_to_front_axle",
-    "cg_to_rear_axle",
-    "k_front",
-    "k_rear",
-    "c_front",
-    "c_rear",
-)
+#: What a model module must define (see the module docstring).
+PROTOCOL = ("name", "parameters", "states", "accepts_dampers", "equations", "natural_frequencies", "static_sags")
+#: Parameters every model must read: the engine places the rear wheel ``b + c`` behind the front one.
+REQUIRED_PARAMETERS = ("cg_to_front_axle", "cg_to_rear_axle")
 
 
-@dataclass(frozen=True)
-class ModelParameters:
-    """Bus parameters as (symbolic) scalars, with the short names the equations use."""
-
-    mass: object
-    pitch_inertia: object
-    b: object
-    c: object
-    k_front: object
-    k_rear: object
-    c_front: object
-    c_rear: object
-
-    @classmethod
-    def from_vector(cls, vector) -> "ModelParameters":
-        return cls(*[vector[i] for i in range(len(fields(cls)))])
+def check_model(model) -> None:
+    """Raise ``TypeError`` when a module does not follow the model protocol (a programming error)."""
+    missing = [attr for attr in PROTOCOL if not hasattr(model, attr)]
+    if missing:
+        raise TypeError(f"model module {model.__name__} lacks {', '.join(missing)}")
+    names = parameter_names(model)
+    absent = [name for name in REQUIRED_PARAMETERS if name not in names]
+    if absent:
+        raise TypeError(f"model {model.name!r} must read {', '.join(absent)} (the engine needs the wheelbase)")
+    if len(set(names)) != len(names):
+        raise TypeError(f"model {model.name!r} lists a parameter twice")
 
 
-def parameter_vector(bus: Bus) -> list[float]:
-    """The bus as the numeric parameter vector of :class:`ModelParameters` (SI units)."""
-    return [getattr(bus, name) for name in PARAMETER_FIELDS]
+def parameter_names(model) -> tuple[str, ...]:
+    """The Bus fields a model reads, in the order of its parameter vector."""
+    return tuple(name for name, _ in model.parameters)
+
+
+def state_names(model) -> tuple[str, ...]:
+    """The model's state names, in the order of its state vector."""
+    return tuple(name for name, _ in model.states)
+
+
+def pack(model, bus: Bus, **values):
+    """The model's parameter vector of ``bus``, by name, with ``values`` replacing some fields.
+
+    Parameters
+    ----------
+    model : module
+        A model module (the protocol above).
+    bus : Bus
+    **values : float or casadi.MX/SX
+        Fields to take from here instead of ``bus`` (design variables, for instance); a field the
+        model does not read is ignored (the paper model has no dampers to set).
+
+    Returns
+    -------
+    list of float, or casadi.MX/SX column
+        A list of floats [SI units] when every entry is a number, else a CasADi column.
+    """
+    parts = [values[name] if name in values else getattr(bus, name) for name in parameter_names(model)]
+    if any(isinstance(part, (ca.MX, ca.SX)) for part in parts):
+        return ca.vertcat(*parts)
+    return [float(part) for part in parts]
+
+
+def unpack(model, vector) -> SimpleNamespace:
+    """The entries of a parameter vector (numbers or symbols) as a namespace by field name."""
+    return SimpleNamespace(**{name: vector[i] for i, name in enumerate(parameter_names(model))})
+
+
+def parameter_index(model, name: str) -> int:
+    """Position of Bus field ``name`` in the model's parameter vector."""
+    try:
+        return parameter_names(model).index(name)
+    except ValueError:
+        raise ParameterError(f"model {model.name!r} has no parameter {name!r}; "
+                             f"it reads {', '.join(parameter_names(model))}") from None
+
+
+def wheelbase(p):
+    """L = b + c [m] of unpacked parameters (floats or symbols)."""
+    return p.cg_to_front_axle + p.cg_to_rear_axle
+
+
+def seat_mix(front, rear, w):
+    """A rigid body's point ``w = x_seat / L`` of the way from the front to the rear axle point:
+    ``(1 - w) front + w rear`` (numbers, arrays or CasADi expressions; None stays None)."""
+    if front is None:
+        return None
+    return (1 - w) * front + w * rear
+
+
+def deflection(z, y):
+    """Suspension deflection ``z - y`` [m] (or its rate) of an axle point over its road."""
+    return z - y
 
 
 @dataclass(frozen=True)

@@ -27,16 +27,29 @@ static equilibrium on the flat road). Small pitch angles.
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 
-from .common import BodyMotion, ModelParameters, RoadInput
+from ..loads import GRAVITY
+from .common import BodyMotion, RoadInput
 
 name = "halfcar"
-state_names = ("heave", "pitch", "heave_rate", "pitch_rate")
-state_units = ("m", "rad", "m/s", "rad/s")
+parameters = (
+    ("mass", "kg"),
+    ("pitch_inertia", "kg m^2"),
+    ("cg_to_front_axle", "m"),
+    ("cg_to_rear_axle", "m"),
+    ("k_front", "N/m"),
+    ("k_rear", "N/m"),
+    ("c_front", "N s/m"),
+    ("c_rear", "N s/m"),
+)
+states = (("heave", "m"), ("pitch", "rad"), ("heave_rate", "m/s"), ("pitch_rate", "rad/s"))
+accepts_dampers = True
 
 
-def equations(X, road: RoadInput, p: ModelParameters) -> tuple:
+def equations(X, road: RoadInput, p) -> tuple:
     """Time derivative of the state and the motion of the two axle points.
 
     Parameters
@@ -45,30 +58,57 @@ def equations(X, road: RoadInput, p: ModelParameters) -> tuple:
         State ``[z, theta, z', theta']`` [m, rad, m/s, rad/s].
     road : RoadInput
         Road height and its time derivatives under each wheel [m, m/s, m/s^2].
-    p : ModelParameters
-        Symbolic bus parameters (SI units).
+    p : namespace
+        Symbolic bus parameters by field name (SI units, :data:`parameters`).
 
     Returns
     -------
     (dX/dt, BodyMotion)
     """
+    b, c = p.cg_to_front_axle, p.cg_to_rear_axle
     z, theta, dz, dtheta = X[0], X[1], X[2], X[3]
 
-    z_front, z_rear = z + p.b * theta, z - p.c * theta
-    dz_front, dz_rear = dz + p.b * dtheta, dz - p.c * dtheta
+    z_front, z_rear = z + b * theta, z - c * theta
+    dz_front, dz_rear = dz + b * dtheta, dz - c * dtheta
 
     force_front = -p.k_front * (z_front - road.y_front) - p.c_front * (dz_front - road.dy_front)
     force_rear = -p.k_rear * (z_rear - road.y_rear) - p.c_rear * (dz_rear - road.dy_rear)
 
     ddz = (force_front + force_rear) / p.mass
-    ddtheta = (p.b * force_front - p.c * force_rear) / p.pitch_inertia
+    ddtheta = (b * force_front - c * force_rear) / p.pitch_inertia
 
     motion = BodyMotion(
         z_front=z_front,
         z_rear=z_rear,
         dz_front=dz_front,
         dz_rear=dz_rear,
-        ddz_front=ddz + p.b * ddtheta,
-        ddz_rear=ddz - p.c * ddtheta,
+        ddz_front=ddz + b * ddtheta,
+        ddz_rear=ddz - c * ddtheta,
     )
     return ca.vertcat(dz, dtheta, ddz, ddtheta), motion
+
+
+def _sqrt(value):
+    return ca.sqrt(value) if isinstance(value, (ca.MX, ca.SX)) else math.sqrt(value)
+
+
+def natural_frequencies(p) -> list:
+    """Undamped natural frequencies [Hz] of heave and pitch, lower then upper (floats or symbols).
+
+    Eigenvalues of ``M^-1 K``, ``K = [[kf + kr, kf b - kr c], [kf b - kr c, kf b^2 + kr c^2]]``,
+    ``M = diag(m, I)``.
+    """
+    m, inertia, b, c = p.mass, p.pitch_inertia, p.cg_to_front_axle, p.cg_to_rear_axle
+    kf, kr = p.k_front, p.k_rear
+    a11 = (kf + kr) / m
+    a22 = (kf * b**2 + kr * c**2) / inertia
+    off = (kf * b - kr * c) ** 2 / (m * inertia)
+    disc = _sqrt((a11 - a22) ** 2 + 4 * off)
+    return [_sqrt(0.5 * (a11 + a22 - disc)) / (2 * math.pi), _sqrt(0.5 * (a11 + a22 + disc)) / (2 * math.pi)]
+
+
+def static_sags(p) -> list:
+    """Static deflection ``m_axle g / k`` [m] of the front and the rear axle (floats or symbols)."""
+    m, b, c = p.mass, p.cg_to_front_axle, p.cg_to_rear_axle
+    L = b + c
+    return [m * c / L * GRAVITY / p.k_front, m * b / L * GRAVITY / p.k_rear]

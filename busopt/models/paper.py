@@ -19,22 +19,37 @@ undamped buses and ignores ``pitch_inertia``.
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 
-from .common import BodyMotion, ModelParameters, RoadInput
+from .common import BodyMotion, RoadInput
+from .halfcar import static_sags  # noqa: F401  (the same springs carry the same weight)
 
 name = "paper"
-state_names = ("u_front", "u_front_rate")
-state_units = ("m", "m/s")
+parameters = (
+    ("mass", "kg"),
+    ("cg_to_front_axle", "m"),
+    ("cg_to_rear_axle", "m"),
+    ("k_front", "N/m"),
+    ("k_rear", "N/m"),
+)
+states = (("u_front", "m"), ("u_front_rate", "m/s"))
+accepts_dampers = False
 
 
-def equations(X, road: RoadInput, p: ModelParameters) -> tuple:
+def _mass_and_stiffness(p) -> tuple:
+    """``(rho, M, K)`` of Eq. 11: the rear/front deflection ratio, modal mass and stiffness."""
+    b, c = p.cg_to_front_axle, p.cg_to_rear_axle
+    L = b + c
+    rho = p.k_front * b / (p.k_rear * c)
+    return rho, p.mass * (c + b * rho) / L, p.k_front * L / c
+
+
+def equations(X, road: RoadInput, p) -> tuple:
     """Time derivative of ``[u_A, u_A']`` and the motion of both axle points (Eqs. 11, 13)."""
     u, du = X[0], X[1]
-    L = p.b + p.c
-    rho = p.k_front * p.b / (p.k_rear * p.c)
-    M = p.mass * (p.c + p.b * rho) / L
-    K = p.k_front * L / p.c
+    rho, M, K = _mass_and_stiffness(p)
 
     ddu = -K / M * (u - road.y_front)
 
@@ -47,3 +62,11 @@ def equations(X, road: RoadInput, p: ModelParameters) -> tuple:
         ddz_rear=rho * (ddu - road.ddy_front) + road.ddy_rear,
     )
     return ca.vertcat(du, ddu), motion
+
+
+def natural_frequencies(p) -> list:
+    """The single mode ``omega^2 = K/M`` of Eq. 11 [Hz], given twice (lower = upper)."""
+    _, M, K = _mass_and_stiffness(p)
+    omega2 = K / M
+    f = (ca.sqrt(omega2) if isinstance(omega2, (ca.MX, ca.SX)) else math.sqrt(omega2)) / (2 * math.pi)
+    return [f, f]

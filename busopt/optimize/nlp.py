@@ -6,9 +6,9 @@ import casadi as ca
 import numpy as np
 
 from .. import interrupt
-from ..comfort import crossing_comfort_function
-from ..simulate import OUTPUT_ROW
-from ..speed_limit import THREADS
+from ..batch import THREADS
+from ..crossing import OUTPUT_ROW, crossing_comfort_function
+from ..models.common import deflection, seat_mix
 from .problem import DESIGN, Problem, frequencies, sags
 
 SCALE = {"k_front": 1e5, "k_rear": 1e5, "c_front": 1e4, "c_rear": 1e4, "gamma": 1.0}
@@ -179,12 +179,12 @@ class Solver:
                 continue
             if ser.quantity[0] == "seat":
                 w = ser.quantity[1] / p.L
-                value = (1 - w) * Y[OUTPUT_ROW["ddz_front"], :] + w * Y[OUTPUT_ROW["ddz_rear"], :]
-                rate = (1 - w) * Y[OUTPUT_ROW["jerk_front"], :] + w * Y[OUTPUT_ROW["jerk_rear"], :]
+                value = seat_mix(Y[OUTPUT_ROW["ddz_front"], :], Y[OUTPUT_ROW["ddz_rear"], :], w)
+                rate = seat_mix(Y[OUTPUT_ROW["jerk_front"], :], Y[OUTPUT_ROW["jerk_rear"], :], w)
             else:
                 axle = ser.quantity[1]
-                value = Y[OUTPUT_ROW[f"z_{axle}"], :] - Y[OUTPUT_ROW[f"y_{axle}"], :]
-                rate = Y[OUTPUT_ROW[f"dz_{axle}"], :] - Y[OUTPUT_ROW[f"dy_{axle}"], :]
+                value = deflection(Y[OUTPUT_ROW[f"z_{axle}"], :], Y[OUTPUT_ROW[f"y_{axle}"], :])
+                rate = deflection(Y[OUTPUT_ROW[f"dz_{axle}"], :], Y[OUTPUT_ROW[f"dy_{axle}"], :])
             speed = p.scenario_speed(ser.route, ser.scenario)
             val = ca.vec(value[[offset + i for i in idx]])
             # Between neighbouring selected samples of one phase, the cubic Hermite interpolant of
@@ -217,7 +217,7 @@ class Solver:
             vec = p.bus_vector(design, load)
             if s.sag_bounds is not None:
                 lo, hi = s.sag_bounds
-                for axle, value in enumerate(sags(vec)):
+                for axle, value in enumerate(sags(vec, p.model)):
                     g.append(value / hi)
                     lbg.append(lo / hi)
                     ubg.append(1.0)

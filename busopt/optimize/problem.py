@@ -3,17 +3,17 @@ numeric evaluation for batches of designs (no NLP here)."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
+from ..batch import SCAN_RELTOL, Crossing, scan_options
 from ..bus import ParameterError
-from ..loads import GRAVITY
-from ..models.common import parameter_vector
+from ..models import check_dampers, get_model
+from ..models.common import pack, parameter_names, unpack
 from ..simulate import hermite_peak, seat_name
-from ..speed_limit import SCAN_RELTOL, Crossing, road_names, scan_options
+from ..speed_limit import road_names
 from .settings import OptimizeSettings
 
 #: The design variables a run may free, in the order of a design 4-vector.
@@ -22,32 +22,17 @@ UNIT = {"k_front": "N/m", "k_rear": "N/m", "c_front": "N s/m", "c_rear": "N s/m"
 
 
 def frequencies(model: str, bus_vector) -> list:
-    """Undamped body natural frequencies [Hz], lower then upper, of a bus parameter vector.
-
-    Works on floats and CasADi symbols. ``halfcar``: eigenvalues of ``M^-1 K`` for heave and pitch,
-    ``K = [[kf + kr, kf b - kr c], [kf b - kr c, kf b^2 + kr c^2]]``, ``M = diag(m, I)``. ``paper``:
-    its single mode ``omega^2 = K/M`` (both entries equal).
-    """
-    m, inertia, b, c, kf, kr = (bus_vector[i] for i in range(6))
-    sqrt = ca.sqrt if isinstance(kf, (ca.MX, ca.SX)) else math.sqrt
-    if model == "paper":
-        L = b + c
-        rho = kf * b / (kr * c)
-        omega2 = (kf * L / c) / (m * (c + b * rho) / L)
-        f = sqrt(omega2) / (2 * math.pi)
-        return [f, f]
-    a11 = (kf + kr) / m
-    a22 = (kf * b**2 + kr * c**2) / inertia
-    off = (kf * b - kr * c) ** 2 / (m * inertia)
-    disc = sqrt((a11 - a22) ** 2 + 4 * off)
-    return [sqrt(0.5 * (a11 + a22 - disc)) / (2 * math.pi), sqrt(0.5 * (a11 + a22 + disc)) / (2 * math.pi)]
+    """Undamped body natural frequencies [Hz], lower then upper, of a parameter vector of ``model``
+    (floats or CasADi symbols): the model's own :func:`natural_frequencies`."""
+    module = get_model(model)
+    return module.natural_frequencies(unpack(module, bus_vector))
 
 
-def sags(bus_vector) -> list:
-    """Static deflection ``m_axle g / k`` [m] of the front and the rear axle."""
-    m, _, b, c, kf, kr = (bus_vector[i] for i in range(6))
-    L = b + c
-    return [m * c / L * GRAVITY / kf, m * b / L * GRAVITY / kr]
+def sags(bus_vector, model: str = "halfcar") -> list:
+    """Static deflection [m] of the front and the rear axle of a parameter vector of ``model``:
+    the model's own :func:`static_sags`."""
+    module = get_model(model)
+    return module.static_sags(unpack(module, bus_vector))
 
 
 @dataclass
@@ -119,15 +104,15 @@ class Problem:
             self.objective_seats = self.binding_seats
         else:
             self.objective_seats = ()
-        if self.model == "paper" and (settings.free_damping or bus.c_front or bus.c_rear):
-            raise ParameterError("run.model = 'paper' has no dampers: optimise halfcar, or keep damping zero and fixed")
+        self.model_module = get_model(self.model)
+        check_dampers(self.model_module, bus.c_front, bus.c_rear, "run.model", free=settings.free_damping)
 
         # Load cases and their parameter vectors.
         loads = ([("config", bus)] if settings.include_config_load else []) + [
             (case.name, case.apply(bus)) for case in settings.load_cases
         ]
         self.load_names = [name for name, _ in loads]
-        self.load_vectors = [np.asarray(parameter_vector(b), float) for _, b in loads]
+        self.load_vectors = [np.asarray(pack(self.model_module, b), float) for _, b in loads]
 
         # Variables.
         self.design_names = ["k_front", "k_rear"] + (["c_front", "c_rear"] if settings.free_damping else [])
@@ -144,7 +129,8 @@ class Problem:
         if settings.sag_bounds is not None:
             lo_sag, hi_sag = settings.sag_bounds
             for axle, name in enumerate(("k_front", "k_rear")):
-                loads_axle = [sags(np.r_[v[:4], 1.0, 1.0])[axle] for v in self.load_vectors]  # m_axle g per load
+                loads_axle = [sags(pack(self.model_module, b, k_front=1.0, k_rear=1.0), self.model)[axle]
+                              for _, b in loads]  # m_axle g per load
                 k_lo = max(w / hi_sag for w in loads_axle)
                 k_hi = min(w / lo_sag for w in loads_axle)
                 lo, hi = self.bounds[name]
@@ -267,7 +253,8 @@ class Problem:
     def bus_vector(self, design, load: int):
         """Parameter vector of a design (numbers or CasADi symbols) under a load case."""
         base = self.load_vectors[load]
-        parts = list(base[:4]) + [design[i] for i in range(4)]
+        values = {name: design[i] for i, name in enumerate(DESIGN)}
+        parts = [values.get(name, base[i]) for i, name in enumerate(parameter_names(self.model_module))]
         if any(isinstance(p, ca.MX) for p in parts):
             return ca.vertcat(*parts)
         return np.asarray(parts, float)
@@ -328,7 +315,7 @@ class Problem:
     def static_values(self, designs) -> dict:
         """Sag [m] and natural frequencies [Hz] per design, load case and axle/mode."""
         designs = np.atleast_2d(designs)
-        sag = np.array([[sags(self.bus_vector(d, load)) for load in range(len(self.load_vectors))] for d in designs])
+        sag = np.array([[sags(self.bus_vector(d, load), self.model) for load in range(len(self.load_vectors))] for d in designs])
         freq = np.array([[frequencies(self.model, self.bus_vector(d, load)) for load in range(len(self.load_vectors))]
                          for d in designs])
         return {"sag": sag, "frequency": freq}

@@ -54,6 +54,8 @@ import numpy as np
 
 from busopt import interrupt
 from busopt.bus import Bus
+from busopt.models import get_model
+from busopt.models.common import pack
 from busopt.simulate import SolverOptions, crossing_function, crossing_inputs, plan_phases
 from busopt.simulate import OUTPUT_ROW as _ROW  # row of each output of crossing_function
 
@@ -163,7 +165,7 @@ def sample_function(model: str, bus: Bus, h: float, periods: int, n: int, clock:
     structure, _ = crossing_inputs(phases)
     fn = crossing_function("paper", structure, integrator_key)
     s, k = theta[0], theta[1]
-    bus_vec = ca.vertcat(bus.mass, bus.pitch_inertia, bus.cg_to_front_axle, bus.cg_to_rear_axle, k, k, 0.0, 0.0)
+    bus_vec = pack(get_model("paper"), bus, k_front=k, k_rear=k)  # the model's parameters, by name
     Y = fn(bus_vec, v, symbolic_road_vector(s, h, periods, bus.wheelbase))
     kv2 = (2 * ca.pi / s * v) ** 2
     on_front = ca.DM(np.r_[np.ones(2 * n), np.zeros(n)]).T

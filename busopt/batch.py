@@ -1,0 +1,272 @@
+"""Batches of crossings: one road prepared once, evaluated for many buses and speeds at once.
+
+A :class:`Crossing` holds a road's phases and cached crossing function; :meth:`Crossing.evaluate`
+maps it over columns (buses x speeds) on CasADi's threads, in chunks of at most :data:`CHUNK`
+columns, dealt out to balance the threads (:func:`thread_order`). The accuracy regimes of the scans
+(:data:`SCAN_RELTOL`, :data:`SPEED_SCAN_RELTOL`, :func:`scan_options`) live here too: the speed
+limits, the optimiser and the study all evaluate their batches through this module.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import os
+import threading
+
+import casadi as ca
+import numpy as np
+
+from . import interrupt
+from .crossing import OUTPUT_ROW, crossing_comfort_function, crossing_function
+from .models.common import deflection, seat_mix
+from .phases import crossing_inputs, plan_phases
+
+__all__ = [
+    "THREADS",
+    "CHUNK",
+    "BUILD_LOCK",
+    "SCAN_RELTOL",
+    "SPEED_SCAN_RELTOL",
+    "scan_options",
+    "thread_order",
+    "chunk_size",
+    "Crossing",
+]
+
+#: Threads of the batch evaluations (``Function.map(n, "thread", THREADS)``).
+THREADS = max(1, min(os.cpu_count() or 1, 8))
+#: Largest number of crossings evaluated in one mapped call (bounds the memory of a batch).
+CHUNK = 128
+#: CasADi objects are built one at a time (construction is not thread-safe; evaluation is, and
+#: releases the GIL): every builder reachable from the optimiser's worker threads holds this lock.
+BUILD_LOCK = threading.RLock()
+#: reltol of the optimiser's design scans (abstol 1e-2 of it), which only rank designs.
+SCAN_RELTOL = 1e-6
+#: The speed scan only tells on which side of the threshold each speed lies, and every speed
+#: within 1 % of it is evaluated again at the run's tolerances: for the peak criterion reltol 1e-5
+#: and samples every 0.2 m (at least 11 per phase) are enough. Measured on the paper's bus
+#: (undamped) and the city bus, 1-20 m/s: within 2.7e-3 relative of the run's criterion (reltol
+#: 1e-6 on the run's grid: 4.2e-3), in 0.6 of the time (42 ms against 67 ms for 77 speeds). The
+#: ISO metrics keep reltol 1e-6: at 1e-5 a_w was 14 % off at 2 m/s on the undamped bus (0.02
+#: m/s^2; within 0.4 % from 0.1 m/s^2 up).
+SPEED_SCAN_RELTOL = {"peak": 1e-5, "weighted_rms": 1e-6, "vdv": 1e-6}
+#: Output grid of the scans: samples every 0.2 m, at least 11 per phase.
+SPEED_SCAN_SPACING, SPEED_SCAN_MIN_SAMPLES = 0.2, 11
+
+
+def scan_options(options, reltol: float):
+    """``options`` for a scan: ``reltol`` (or looser, :meth:`SolverOptions.loosened`) and the scans'
+    coarser output grid (:data:`SPEED_SCAN_SPACING`, :data:`SPEED_SCAN_MIN_SAMPLES`)."""
+    return dataclasses.replace(options.loosened(reltol), sample_spacing=max(options.sample_spacing, SPEED_SCAN_SPACING),
+                               min_samples=min(options.min_samples, SPEED_SCAN_MIN_SAMPLES))
+
+
+def thread_order(n: int) -> np.ndarray:
+    """The column order that balances a ``map(n, "thread", THREADS)`` call.
+
+    The mapped function hands each thread one contiguous block of columns, and the cost of a
+    crossing follows its inputs (a slow crossing takes more steps): a sorted batch of speeds would
+    give one thread nearly all the work. Dealing the columns out in turn gives every thread its
+    share of the range (measured: 77 sorted speeds in 76 ms, dealt out in 65 ms, serial 130 ms).
+    """
+    threads = min(THREADS, max(n, 1))
+    return np.concatenate([np.arange(t, n, threads) for t in range(threads)])
+
+
+def chunk_size(n: int) -> int:
+    """Columns per mapped call for a batch of ``n``: at most ``CHUNK``, in equal calls, so that the
+    padding of the last call wastes at most one crossing per call (169 designs: 2 x 85, not 2 x 128)."""
+    calls = max(1, math.ceil(n / CHUNK))
+    return math.ceil(n / calls)
+
+
+class _Batch:
+    """A crossing function restricted to some output rows, mapped over ``n`` columns, evaluated
+    through a :class:`casadi.FunctionBuffer` on numpy arrays it owns.
+
+    Converting a large CasADi matrix to numpy costs about as much as a third of the simulations, so
+    a batch returns only the rows its caller reads, written straight into a numpy buffer.
+    """
+
+    def __init__(self, function, rows: tuple, n: int):
+        bus, speed, road = (ca.MX.sym(name, *function.size_in(i)) for i, name in enumerate(("bus", "v", "road")))
+        out = function(bus, speed, road)
+        if rows != tuple(range(out.shape[0])):
+            out = out[list(rows), :]
+        single = ca.Function("selected", [bus, speed, road], [ca.densify(out)])
+        self.function = single if n == 1 else single.map(n, "thread", min(THREADS, n))
+        self.n, self.n_rows, self.n_cols = n, out.shape[0], out.shape[1]
+        self.inputs = [np.zeros(self.function.nnz_in(i)) for i in range(3)]
+        self.output = np.zeros(self.function.nnz_out(0))
+        self.buffer, self._eval = self.function.buffer()
+        for i, array in enumerate(self.inputs):
+            self.buffer.set_arg(i, memoryview(array))
+        self.buffer.set_res(0, memoryview(self.output))
+        self.order = thread_order(n)
+        self.lock = threading.Lock()  # the buffers are shared: one evaluation at a time
+
+    def __call__(self, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray) -> np.ndarray:
+        """``Y[row, column, sample]`` for ``buses`` (n_parameters, n), ``speeds`` (n,), one road vector."""
+        Y = np.empty((self.n_rows, self.n, self.n_cols))
+        with self.lock:
+            self.inputs[0][:] = buses[:, self.order].ravel(order="F")
+            self.inputs[1][:] = speeds[self.order]
+            self.inputs[2][:] = np.tile(road, self.n)
+            self._eval()
+            interrupt.check()  # a Ctrl-C inside CVODES reads as a failed evaluation
+            if self.buffer.ret() != 0:
+                raise RuntimeError("the integrator failed (CVODES returned an error)")
+            columns = self.output.reshape(self.n_rows, self.n * self.n_cols, order="F")
+            Y[:, self.order, :] = columns.reshape(self.n_rows, self.n, self.n_cols)
+        return Y
+
+
+@functools.lru_cache(maxsize=128)
+def _new_batch(function, rows: tuple, n: int) -> _Batch:
+    return _Batch(function, rows, n)
+
+
+def _batch(function, rows: tuple, n: int) -> _Batch:
+    with BUILD_LOCK:
+        return _new_batch(function, rows, n)
+
+
+@functools.lru_cache(maxsize=64)
+def _new_comfort_batch(model: str, structure: tuple, key: tuple, seats: tuple, n: int):
+    fn = crossing_comfort_function(model, structure, key, seats)
+    return fn if n == 1 else fn.map(n, "thread", min(THREADS, n))
+
+
+def _comfort_batch(model: str, structure: tuple, key: tuple, seats: tuple, n: int):
+    with BUILD_LOCK:
+        return _new_comfort_batch(model, structure, key, seats, n)
+
+
+class Crossing:
+    """One road prepared once for batches: its phases, cached crossing function and sample grid.
+
+    Parameters
+    ----------
+    route : Route
+    wheelbase, tail : float
+        [m]
+    model : str
+    options : SolverOptions
+    name : str
+    """
+
+    def __init__(self, route, wheelbase: float, tail: float, model: str, options, name: str = "road"):
+        self.route, self.name, self.model = route, name, model
+        self.options, self.tail, self._scan = options, tail, {}
+        self.wheelbase = float(wheelbase)
+        self.phases = plan_phases(route, wheelbase, tail, options)
+        self.structure, self.road = crossing_inputs(self.phases)
+        self.function = crossing_function(model, self.structure, options.integrator_key)
+        self.x = np.concatenate([np.linspace(p.x_start, p.x_end, p.n_samples) for p in self.phases])
+        edges = np.cumsum([0] + [p.n_samples for p in self.phases])
+        self.runs = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
+        self.phase_starts = frozenset(int(a) for a in edges[:-1])
+        self.n_samples = int(edges[-1])
+        self.start = route.start
+
+    def evaluate(self, buses, speeds, rows=None) -> np.ndarray:
+        """Outputs of a batch of crossings: ``Y[row, crossing, sample]``.
+
+        Parameters
+        ----------
+        buses : array_like, (n_parameters,) or (n_parameters, n)
+            Parameter vectors (:func:`busopt.models.common.pack` of the model, SI units).
+        speeds : array_like, (n,)
+            [m/s]
+        rows : sequence of str, optional
+            Output rows to return (keys of :data:`busopt.crossing.OUTPUT_ROW`), default all; rows not
+            asked for are filled with NaN.
+        """
+        speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+        n = speeds.size
+        buses = np.asarray(buses, dtype=float)
+        if buses.ndim == 1:
+            buses = np.repeat(buses[:, None], n, axis=1)
+        index = tuple(sorted(OUTPUT_ROW[r] for r in rows)) if rows is not None else tuple(range(len(OUTPUT_ROW)))
+        out = np.full((len(OUTPUT_ROW), n, self.n_samples), np.nan)
+        chunk = chunk_size(n)
+        batch = _batch(self.function, index, chunk)
+        for i in range(0, n, chunk):
+            j = min(i + chunk, n)
+            B, V = buses[:, i:j], speeds[i:j]
+            if j - i < chunk:  # pad the last chunk so that one mapped function serves every chunk
+                B = np.concatenate([B, np.repeat(B[:, -1:], chunk - (j - i), axis=1)], axis=1)
+                V = np.concatenate([V, np.repeat(V[-1:], chunk - (j - i))])
+            try:
+                Y = batch(B, V, self.road)
+            except RuntimeError as err:
+                raise RuntimeError(
+                    f"CVODES failed on a batch of crossings of {self.name}: {str(err).splitlines()[-1]}"
+                ) from None
+            out[list(index), i:j, :] = Y[:, : j - i, :]
+        return out
+
+    def scan_version(self, metric: str = "peak") -> "Crossing":
+        """The same road for the speed scan of ``metric``: :data:`SPEED_SCAN_RELTOL` (or the run's
+        if looser) and a coarser output grid (a scan's samples are its own; nothing maps them to
+        the run's)."""
+        reltol = SPEED_SCAN_RELTOL[metric]
+        with BUILD_LOCK:
+            return self._scan_version(reltol)
+
+    def _scan_version(self, reltol: float) -> "Crossing":
+        if reltol not in self._scan:
+            options = scan_options(self.options, reltol)
+            self._scan[reltol] = self if options == self.options else Crossing(
+                self.route, self.wheelbase, self.tail, self.model, options, self.name)
+        return self._scan[reltol]
+
+    def comfort(self, buses, speeds, seats, metric: str) -> np.ndarray:
+        """Whole-crossing ISO 2631 metric (``weighted_rms`` or ``vdv``) per seat and crossing,
+        ``(seat, crossing)``, from the weighted crossing (batched, thread-mapped)."""
+        speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+        n = speeds.size
+        buses = np.asarray(buses, dtype=float)
+        if buses.ndim == 1:
+            buses = np.repeat(buses[:, None], n, axis=1)
+        out = np.empty((len(seats), n))
+        chunk = chunk_size(n)
+        fn = _comfort_batch(self.model, self.structure, self.options.weighted_integrator_key, tuple(seats), chunk)
+        index = {"weighted_rms": 0, "vdv": 1}[metric]
+        for i in range(0, n, chunk):
+            j = min(i + chunk, n)
+            B, V = buses[:, i:j], speeds[i:j]
+            if j - i < chunk:
+                B = np.concatenate([B, np.repeat(B[:, -1:], chunk - (j - i), axis=1)], axis=1)
+                V = np.concatenate([V, np.repeat(V[-1:], chunk - (j - i))])
+            order = thread_order(chunk)
+            try:
+                values = fn(B[:, order], V[None, order], self.road)
+            except RuntimeError as err:
+                interrupt.check()
+                raise RuntimeError(
+                    f"CVODES failed on a batch of weighted crossings of {self.name}: {str(err).splitlines()[-1]}"
+                ) from None
+            block = np.empty((len(seats), chunk))
+            block[:, order] = np.asarray(values[index]).reshape(len(seats), chunk)
+            out[:, i:j] = block[:, : j - i]
+            interrupt.check()
+        return out
+
+    def times(self, speeds) -> np.ndarray:
+        """Sample times [s] of each crossing, ``t[crossing, sample]``."""
+        return (self.x[None, :] - self.start) / np.atleast_1d(np.asarray(speeds, dtype=float))[:, None]
+
+    def seat_motion(self, Y: np.ndarray, x_seat: float) -> tuple[np.ndarray, np.ndarray]:
+        """Acceleration and jerk of a seat [m/s^2, m/s^3] from a batch ``Y`` (rigid body)."""
+        w = x_seat / self.wheelbase
+        acc = seat_mix(Y[OUTPUT_ROW["ddz_front"]], Y[OUTPUT_ROW["ddz_rear"]], w)
+        jerk = seat_mix(Y[OUTPUT_ROW["jerk_front"]], Y[OUTPUT_ROW["jerk_rear"]], w)
+        return acc, jerk
+
+    def deflection(self, Y: np.ndarray, axle: str) -> tuple[np.ndarray, np.ndarray]:
+        """Suspension deflection ``z - y`` [m] and its rate [m/s] at ``front`` or ``rear``."""
+        return (deflection(Y[OUTPUT_ROW[f"z_{axle}"]], Y[OUTPUT_ROW[f"y_{axle}"]]),
+                deflection(Y[OUTPUT_ROW[f"dz_{axle}"]], Y[OUTPUT_ROW[f"dy_{axle}"]]))
