@@ -41,6 +41,11 @@ THREADS = max(1, min(os.cpu_count() or 1, 8))
 CHUNK = 128
 #: CasADi objects are built one at a time (construction is not thread-safe; evaluation is, and
 #: releases the GIL): every builder reachable from the optimiser's worker threads holds this lock.
+#: Those threads build an NLP per exchange round (the rows it imposes grow), so the lock stays:
+#: imposing every sample row instead, one NLP built before the threads, took 113 s instead of 12 s
+#: on the default optimize run (12,108 rows against 385-515, 56 IPOPT iterations against 11-14)
+#: and ended at a worse optimum (2.16 against 1.68 m/s^2); on the damped golden config 2.7 s
+#: against 1.6 s, same optimum (measured).
 BUILD_LOCK = threading.RLock()
 #: reltol of the optimiser's design scans (abstol 1e-2 of it), which only rank designs.
 SCAN_RELTOL = 1e-6

@@ -11,7 +11,7 @@ import tempfile
 from dataclasses import dataclass, field
 
 from ..bus import Bus, ParameterError
-from ..speed_limit import BUILD_LOCK, SpeedLimitSettings, _check_keys, _number, _seats
+from ..speed_limit import SpeedLimitSettings, _check_keys, _number, _seats
 from ..validity import check_speed
 
 OBJECTIVES = ("peak", "comfort", "max-speed-limit")
@@ -59,13 +59,14 @@ def check_nlpsol_options(options: dict) -> None:
 
     Each option is tried alone on a one-variable NLP (construction only, ~8 ms measured), so
     the run's NLPs, built later in worker threads, never meet a bad option. What IPOPT prints
-    about a refused value goes into the message instead of stdout.
+    about a refused value goes into the message instead of stdout. It runs while a config is read,
+    before any worker thread exists, so it needs no lock.
     """
     import casadi as ca
 
     x = ca.MX.sym("x")
     for key, value in options.items():
-        with BUILD_LOCK, _captured_stdout() as printed:
+        with _captured_stdout() as printed:
             try:
                 ca.nlpsol("busopt_option_check", "ipopt", {"x": x, "f": x * x}, {**_QUIET, key: value})
                 continue
