@@ -17,7 +17,7 @@ from pathlib import Path
 
 from .bus import Bus, ParameterError
 from .comfort import ComfortCriterion
-from .models import MODELS
+from .models import MODELS, check_dampers
 from .optimize.settings import OptimizeSettings
 from .road import Bump, CosineSection, Hump, Profile, Route, Table
 from .simulate import SolverOptions
@@ -266,8 +266,10 @@ def load_config(path=None, *, overrides=()) -> RunConfig:
     routes = _routes(data, base_dir)
     model, speeds, tail, options = _run(dict(data.get("run", {})))
     check_on_body(seats or (), bus.body_range, "seats.positions", error=ConfigError)
-    if model == "paper" and (bus.c_front or bus.c_rear):
-        raise ConfigError("run.model = 'paper' has no dampers: set bus.c_front = bus.c_rear = 0 or use 'halfcar'")
+    try:
+        check_dampers(MODELS[model], bus.c_front, bus.c_rear, "run.model")
+    except ParameterError as err:
+        raise ConfigError(str(err)) from None
     criterion = ComfortCriterion.from_table(data.get("comfort", {}))
     speed_limit = SpeedLimitSettings.from_table(data.get("speed_limit"))
     optimize = OptimizeSettings.from_table(data.get("optimize"), speed_limit)
