@@ -10,7 +10,7 @@ paper's Table 6 speed) over (k_front, k_rear), subject to static sag in [0.05, 0
 suspension travel <= 0.08 m (busopt's defaults).
 
 ``busopt``
-    ``run_optimize(cfg, OptimizeSettings(speeds=(6.0,)))``, default settings (13 x 13 scan at
+    ``optimize(bus, routes, speeds, OptimizeSettings(speeds=(6.0,)))``, default settings (13 x 13 scan at
     reltol 1e-6; IPOPT from the 5 best scan minima, two starts at a time, a start abandoned when it
     is 5 % above a finished one and converging there or stalled; CVODES at reltol 1e-8 inside the
     NLP).
@@ -36,7 +36,7 @@ at the three seats (for a rigid body the maximum over seats is at the end seats,
 speeds 1 to 20 m/s.
 
 ``busopt``
-    ``run_speed_limit(cfg, SpeedLimitSettings())``: scan every 0.25 m/s in one thread-mapped batch,
+    ``speed_limits(bus, routes, SpeedLimitSettings())``: scan every 0.25 m/s in one thread-mapped batch,
     then Illinois root finding on each crossing to 0.01 m/s.
 ``scipy``
     The same scan with ``solve_ivp`` (LSODA, rtol 1e-8), then ``scipy.optimize.brentq`` (xtol
@@ -76,11 +76,10 @@ from scipy.optimize import brentq, differential_evolution, minimize  # noqa: E40
 
 from busopt.bus import Bus  # noqa: E402
 from busopt.comfort import ComfortCriterion  # noqa: E402
-from busopt.config import RunConfig  # noqa: E402
-from busopt.optimize import OptimizeSettings, run_optimize  # noqa: E402
+from busopt.optimize import OptimizeInputs, OptimizeSettings, optimize  # noqa: E402
 from busopt.road import CosineSection, Route  # noqa: E402
 from busopt.simulate import SolverOptions  # noqa: E402
-from busopt.speed_limit import SpeedLimitSettings, run_speed_limit  # noqa: E402
+from busopt.speed_limit import SpeedLimitSettings, speed_limits  # noqa: E402
 from baseline import hermite_peak  # noqa: E402
 from exact import exact_halfcar, exact_peaks  # noqa: E402
 
@@ -194,10 +193,22 @@ def stats(times) -> dict:
 # -- cases -----------------------------------------------------------------------------------------
 
 
-def config(bus: Bus, speeds=(SPEED,)) -> RunConfig:
+def config(bus: Bus, speeds=(SPEED,)) -> OptimizeInputs:
     route = Route.single(CosineSection(H, S, PERIODS), "paper section")
-    return RunConfig(bus=bus, seats=SEATS, route=route, routes=(route,), speeds=speeds, tail=TAIL,
-                     options=SolverOptions(), criterion=ComfortCriterion("peak", LIMIT))
+    return OptimizeInputs(bus=bus, routes=(route,), speeds=speeds, seats=SEATS, tail=TAIL, options=SolverOptions(),
+                          criterion=ComfortCriterion("peak", LIMIT))
+
+
+def run_optimize(cfg: OptimizeInputs, settings: OptimizeSettings) -> dict:
+    """:func:`busopt.optimize.optimize` on the case, as the ``result.json`` content."""
+    return optimize(cfg.bus, cfg.routes, cfg.speeds, settings, model=cfg.model, tail=cfg.tail, options=cfg.options,
+                    criterion=cfg.criterion, seats=cfg.seats).to_dict()
+
+
+def run_speed_limit(cfg: OptimizeInputs, settings: SpeedLimitSettings) -> dict:
+    """:func:`busopt.speed_limit.speed_limits` on the case, as the ``speed_limits.json`` content."""
+    return speed_limits(cfg.bus, cfg.routes, settings, model=cfg.model, tail=cfg.tail, options=cfg.options,
+                        criterion=cfg.criterion, seats=cfg.seat_positions).to_dict()
 
 
 def stiffness_case(quick: bool, repeats: int) -> dict:

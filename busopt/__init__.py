@@ -52,21 +52,31 @@ Modules (data flows down the list)
     :class:`~busopt.validity.RangeWarning` records on every result.
 :mod:`busopt.weighting`, :mod:`busopt.comfort`
     ISO 2631-1 Wk/Wf weightings; ``comfort_metrics(result, point, window)`` (a_w, VDV, MTVV,
-    MSDV, crest factor, comfort label), ``ComfortCriterion(metric, limit)``,
-    ``run_comfort(...)`` (every seat row, ranked).
+    MSDV, crest factor, comfort label), ``ComfortCriterion(metric, limit)``.
+:mod:`busopt.seats`
+    ``comfort_report(bus, route, speeds, ...)`` -> :class:`~busopt.seats.ComfortReport`: every
+    metric at every seat row, the rows ranked; ``default_seat_rows(bus)``.
 :mod:`busopt.speed_limit`
-    ``run_speed_limit(cfg, SpeedLimitSettings(...))``: the highest comfortable crossing speed per
-    road and the comfortable speed bands.
+    ``speed_limits(bus, routes, SpeedLimitSettings(...), ...)`` ->
+    :class:`~busopt.speed_limit.SpeedLimitResult`: the highest comfortable crossing speed per road
+    and the comfortable speed bands.
 :mod:`busopt.optimize`
-    ``run_optimize(cfg, OptimizeSettings(...))``: spring stiffnesses (and damping) by IPOPT over
-    roads x speeds x load cases, with sag, travel and comfort constraints.
+    ``optimize(bus, routes, speeds, OptimizeSettings(...), ...)`` ->
+    :class:`~busopt.optimize.DesignResult`: spring stiffnesses (and damping) by IPOPT over roads x
+    speeds x load cases, with sag, travel and comfort constraints.
+
+Every result is frozen, holds plain data (numpy arrays, floats, str, tuples, dicts) and is
+picklable; it has ``success``, ``status``, ``message`` and ``to_dict()`` (the JSON the command
+writes). The computation modules write no file, draw nothing and print nothing: progress goes to
+the ``progress`` callback the caller passes.
 :mod:`busopt.loads`
     Static axle loads under longitudinal acceleration (the paper's Eq. 5).
 :mod:`busopt.config`
     ``load_config(path)``: a TOML run configuration as a checked :class:`~busopt.config.RunConfig`.
-:mod:`busopt.cli`
+:mod:`busopt.commands`, :mod:`busopt.cli`
     The ``busopt`` command (``simulate``, ``comfort``, ``loads``, ``optimize``, ``speed-limit``,
-    ``study paper``); ``busopt COMMAND --help``.
+    ``study paper``); ``busopt COMMAND --help``. One module per command reads the config, calls the
+    API above, writes the output folder (files, figures) and prints; ``cli`` parses the command line.
 """
 
 __version__ = "0.1.0"

@@ -25,7 +25,7 @@ __all__ = ["Bus", "PRESETS", "ParameterError", "SEAT_END_INSET"]
 
 #: Distance [m] from each end of the body to the centre of its end seat row, for the default seats
 #: (:meth:`Bus.default_seats`): half a seat pitch of 0.8 m (the row pitch of
-#: :func:`busopt.comfort.default_seat_rows`) plus about 0.1 m of end wall. A reasoned figure, not
+#: :func:`busopt.seats.default_seat_rows`) plus about 0.1 m of end wall. A reasoned figure, not
 #: a standard; it puts the paper's Yutong (0.5 m overhangs) seats over its axles, as the paper has.
 SEAT_END_INSET = 0.5
 

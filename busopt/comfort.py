@@ -1,4 +1,6 @@
-"""Ride comfort: ISO 2631-1 metrics at every seat, the comfort criterion, the seat map and seat selection.
+"""Ride comfort: ISO 2631-1 metrics at any body point, along the body, and the comfort criterion.
+
+Seat rows, the seat report and the ranking are in :mod:`busopt.seats`.
 
 Where the numbers come from
 ---------------------------
@@ -48,23 +50,17 @@ import dataclasses
 import functools
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from .bus import PRESETS, Bus, ParameterError
+from .bus import ParameterError
 from .models.common import PARAMETER_FIELDS
-from .road import Route
 from .simulate import (
     INTEGRAL_NAMES,
     SimulationResult,
-    SolverOptions,
     hermite_peak,
-    check_seats,
     seat_integrals,
-    seat_name,
-    simulate,
     weighted_crossing_function,
 )
 from .weighting import weighting_response
@@ -77,13 +73,10 @@ __all__ = [
     "comfort_label",
     "comfort_metrics",
     "comfort_metrics_by_window",
-    "comfort_markdown",
     "crossing_comfort_function",
-    "default_seat_rows",
-    "run_comfort",
+    "metrics_along_body",
     "running_rms",
     "weighting_response",
-    "write_comfort_outputs",
 ]
 
 #: ISO 2631-1:1997 Annex C.2.3, "likely reactions" to the overall weighted r.m.s. a_w [m/s^2].
@@ -424,60 +417,27 @@ def crossing_comfort_function(model_name: str, structure: tuple, integrator_key:
                        ["weighted_rms", "vdv", "rms", "msdv"])
 
 
-# -- seat rows ---------------------------------------------------------------------------------------
-
-#: Why 0.8 m is the default seat pitch.
-SEAT_PITCH_SOURCE = (
-    "0.8 m seat pitch: an assumed row spacing, typical of interurban buses and coaches such as the "
-    "paper's Yutong ZK6105; it is not taken from the paper or from a regulation (minimum seat spacings "
-    "are set by UN ECE Regulation No. 107, Annex 3, whose figures busopt does not quote). Give the "
-    "real rows as [seats] positions to use a real layout"
-)
+# -- metrics along the body ------------------------------------------------------------------------------------
 
 
-def default_seat_rows(bus: Bus, pitch: float = 0.8) -> tuple:
-    """Seat-row positions from the front end of the body to the rear end.
-
-    Rows are evenly spaced from the front overhang (``-front_overhang``) to the rear overhang
-    (``L + rear_overhang``), both ends included, at the spacing closest to ``pitch`` that fits the
-    body exactly. The end rows are kept because they bound every metric: a rigid body's
-    acceleration is linear in ``x_seat``, so r.m.s., VDV and peak along the body have their maxima
-    at the ends. See :data:`SEAT_PITCH_SOURCE` for the pitch.
+def metrics_along_body(result: SimulationResult, xs, window: str = "all") -> dict:
+    """Every metric of :func:`comfort_metrics` that is a number, at many body positions at once.
 
     Parameters
     ----------
-    bus : Bus
-    pitch : float
-        Target row spacing [m], > 0.
+    result : SimulationResult
+        From ``simulate(..., comfort=True)``.
+    xs : array_like (n,)
+        Body positions [m behind the front axle].
+    window : str
+        ``all`` or a phase label.
 
     Returns
     -------
-    tuple of float
-        Positions [m behind the front axle], rounded to the millimetre.
+    dict
+        Per metric key (``peak_acceleration``, ``weighted_rms``, ``vdv``, ...; SI units, see
+        :data:`UNITS`) an array over ``xs``; ``duration`` [s] of the window.
     """
-    if isinstance(pitch, bool) or not isinstance(pitch, (int, float)) or not math.isfinite(pitch) or pitch <= 0:
-        raise ParameterError(f"seat pitch = {pitch!r} m must be a positive number")
-    first, last = bus.body_range
-    n = max(2, int(round((last - first) / pitch)) + 1)
-    xs = [round(first + (last - first) * k / (n - 1), 3) for k in range(n)]
-    xs[0], xs[-1] = first, last
-    return tuple(float(x) for x in xs)
-
-
-# -- the seat map ------------------------------------------------------------------------------------
-
-
-def _bus_label(bus: Bus, bus_name: str | None) -> str:
-    if bus_name:
-        return bus_name
-    for name, make in PRESETS.items():
-        if make() == bus:
-            return name
-    return f"custom bus (m = {bus.mass:g} kg, L = {bus.wheelbase:g} m)"
-
-
-def _profile(result: SimulationResult, xs: np.ndarray, window: str = "all") -> dict:
-    """Every metric at many body positions at once (vectorised over ``xs``)."""
     front, rear = result.points["front_axle"], result.points["rear_axle"]
     w = (np.asarray(xs, dtype=float) / result.wheelbase)[:, None]
     mix = lambda a, b: (1 - w) * a + w * b  # noqa: E731
@@ -501,170 +461,6 @@ def _rear_seat_verdict(rows: list[dict], first: float, last: float) -> dict:
     if not front.any() or not rear.any() or (front == rear).all():
         front, rear = xs == xs.min(), xs == xs.max()
     return {"front": [r["seat"] for r, f in zip(rows, front) if f], "rear": [r["seat"] for r, q in zip(rows, rear) if q]}
-
-
-def run_comfort(
-    bus: Bus,
-    route: Route,
-    speeds,
-    seats=None,
-    model: str = "halfcar",
-    tail: float = 20.0,
-    options: SolverOptions = SolverOptions(),
-    criterion: ComfortCriterion = ComfortCriterion(),
-    progress=None,
-    *,
-    bus_name: str | None = None,
-    pitch: float = 0.8,
-    map_spacing: float = 0.1,
-) -> dict:
-    """Every comfort metric at every seat row, for each speed: the content of ``comfort.json``.
-
-    Parameters
-    ----------
-    bus, route : Bus, Route
-    speeds : sequence of float
-        [m/s], each > 0.
-    seats : sequence of float, optional
-        Seat positions [m behind the front axle]; None or empty: :func:`default_seat_rows`.
-    model : {"halfcar", "paper"}
-    tail : float
-        Flat road after the last feature [m] (part of the scenario: it enters every r.m.s.).
-    options : SolverOptions
-    criterion : ComfortCriterion
-    progress : callable, optional
-        Called with one line of text per speed.
-    bus_name : str, optional
-        How the reports name the bus (default: the preset it equals, else "custom bus").
-    pitch : float
-        Row spacing of the default rows [m].
-    map_spacing : float
-        Spacing of the fine seat-map curve along the body [m].
-
-    Returns
-    -------
-    dict
-        JSON-ready (floats, str, bool, None, lists, dicts): ``criterion``, ``runs`` (per speed:
-        every metric per seat and window, the ranking), ``seat_map`` (metrics along the body),
-        ``ranking`` (worst case over the speeds, best seat first, with the margin to the limit),
-        ``rear_seats`` (whether "avoid the rear seats" holds, per speed and in one sentence).
-
-    Raises
-    ------
-    ParameterError
-        A seat off the body, a bad speed or model (one line, before anything is simulated).
-    """
-    import time
-
-    speeds = tuple(speeds)
-    if not speeds:
-        raise ParameterError("comfort needs at least one speed")
-    for v in speeds:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-            raise ParameterError(f"speed = {v!r} m/s must be a positive number")
-    configured = bool(seats)
-    seats = tuple(seats) if configured else default_seat_rows(bus, pitch)
-    check_seats(bus, seats)
-    first, last = bus.body_range
-    n_map = max(2, int(math.ceil((last - first) / map_spacing)) + 1)
-    xs_map = np.linspace(first, last, n_map)
-    names = [seat_name(x) for x in seats]
-    groups = _rear_seat_verdict([{"seat": n, "x_seat": float(x)} for n, x in zip(names, seats)], first, last)
-
-    runs, seat_map = [], []
-    for i, v in enumerate(speeds, start=1):
-        start = time.perf_counter()
-        res = simulate(bus, route, float(v), model=model, tail=tail, options=options, comfort=True)
-        windows = res.windows
-        per_seat = {}
-        for name, x in zip(names, seats):
-            entry = {"x_seat": float(x)}
-            for window, metrics in comfort_metrics_by_window(res, float(x), windows, criterion).items():
-                metrics = {"peak_acceleration": metrics.pop("peak_acceleration"), **metrics}
-                metrics["margin"] = criterion.limit - metrics[criterion.field]
-                entry[window] = metrics
-            per_seat[name] = entry
-        ranking = _rank({n: per_seat[n]["all"][criterion.field] for n in names}, per_seat, criterion)
-        profile = _profile(res, xs_map)
-        seat_map.append({"speed": float(v), **{k: [_finite(a) for a in profile[k]] for k in _MAP_KEYS}})
-        runs.append({"speed": float(v), "windows": windows, "seats": per_seat, "ranking": ranking,
-                     "warnings": [w.to_dict() for w in res.warnings]})
-        if progress is not None:
-            progress(f"comfort v = {v:g} m/s ({i}/{len(speeds)}) in {time.perf_counter() - start:.3f} s")
-
-    overall = _rank_overall(runs, names, criterion)
-    verdict = _verdict(runs, groups, criterion, _bus_label(bus, bus_name), ", ".join(route.names))
-    return {
-        "command": "comfort",
-        "units": UNITS,
-        "criterion": criterion.to_dict(),
-        "label_rule": LABEL_RULE,
-        "bus_name": _bus_label(bus, bus_name),
-        "bus": dataclasses.asdict(bus),
-        "road": list(route.names),
-        "model": model,
-        "tail": float(tail),
-        "speeds": [float(v) for v in speeds],
-        "seat_rows": {
-            "source": "configured" if configured else "default",
-            "pitch": None if configured else pitch,
-            "pitch_source": None if configured else SEAT_PITCH_SOURCE,
-            "positions": [float(x) for x in seats],
-            "names": names,
-            "body_range": [first, last],
-            "wheelbase": bus.wheelbase,
-        },
-        "runs": runs,
-        "seat_map": {"x_seat": [float(x) for x in xs_map], "by_speed": seat_map},
-        "ranking": overall,
-        "rear_seats": verdict,
-        "notes": [
-            "metrics are over the whole crossing (window 'all') unless a window is named; the flat tail "
-            f"({tail:g} m) is part of the crossing and lowers every r.m.s. it dilutes",
-            "a_w, VDV, MTVV, crest factor: ISO 2631-1 Wk weighting; MSDV: Wf weighting; both integrated in the "
-            "model (exact ISO 8041-1 transfer functions), not filtered from samples",
-        ],
-    }
-
-
-_MAP_KEYS = ("peak_acceleration", "rms_acceleration", "weighted_rms", "vdv", "mtvv", "crest_factor", "msdv")
-
-
-def _rank(values: dict, per_seat: dict, criterion: ComfortCriterion) -> list[dict]:
-    order = sorted(values, key=lambda n: (values[n], per_seat[n]["x_seat"]))
-    return [
-        {
-            "rank": k,
-            "seat": n,
-            "x_seat": per_seat[n]["x_seat"],
-            "value": values[n],
-            "margin": criterion.limit - values[n],
-            "meets_limit": criterion.meets(values[n]),
-            "comfort_label": per_seat[n]["all"]["comfort_label"],
-        }
-        for k, n in enumerate(order, start=1)
-    ]
-
-
-def _rank_overall(runs: list[dict], names: list[str], criterion: ComfortCriterion) -> list[dict]:
-    worst = {}
-    for n in names:
-        vals = [(run["seats"][n]["all"][criterion.field], run["speed"]) for run in runs]
-        value, speed = max(vals)
-        worst[n] = (value, speed, runs[0]["seats"][n]["x_seat"], all(v <= criterion.limit for v, _ in vals))
-    order = sorted(names, key=lambda n: (worst[n][0], worst[n][2]))
-    return [
-        {
-            "rank": k,
-            "seat": n,
-            "x_seat": worst[n][2],
-            "worst_value": worst[n][0],
-            "worst_speed": worst[n][1],
-            "margin": criterion.limit - worst[n][0],
-            "meets_limit_at_every_speed": worst[n][3],
-        }
-        for k, n in enumerate(order, start=1)
-    ]
 
 
 #: Rear/front ratio within which the two ends are called "no clear difference".
@@ -718,104 +514,3 @@ def _verdict(runs: list[dict], groups: dict, criterion: ComfortCriterion, bus_la
             "unclear_at": by["no clear difference"], "statement": statement}
 
 
-# -- outputs -----------------------------------------------------------------------------------------
-
-_CSV_KEYS = ("peak_acceleration", "rms_acceleration", "weighted_rms", "peak_weighted_acceleration", "vdv", "mtvv",
-             "crest_factor", "msdv", "comfort_label", "meets_limit", "margin")
-
-
-def _fmt(value) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return f"{value:.6g}"
-    return str(value)
-
-
-def write_comfort_outputs(report: dict, folder) -> list[Path]:
-    """Write ``comfort.json``, ``comfort.csv``, ``comfort.md`` and the seat-map figures into ``folder``.
-
-    ``folder`` must exist (the CLI's staging folder); nothing is written outside it. Returns the
-    paths written.
-    """
-    import csv
-    import json
-
-    from .plotting_comfort import plot_seat_map, plot_seat_metrics
-
-    folder = Path(folder)
-    written = []
-    path = folder / "comfort.json"
-    path.write_text(json.dumps(report, indent=2) + "\n")
-    written.append(path)
-
-    path = folder / "comfort.csv"
-    with path.open("w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["speed [m/s]", "seat", "x_seat [m]", "window", *_CSV_KEYS])
-        for run in report["runs"]:
-            for name, entry in run["seats"].items():
-                for window in run["windows"]:
-                    m = entry[window]
-                    writer.writerow([_fmt(run["speed"]), name, _fmt(entry["x_seat"]), window,
-                                     *(_fmt(m.get(k)) for k in _CSV_KEYS)])
-    written.append(path)
-
-    path = folder / "comfort.md"
-    path.write_text(comfort_markdown(report))
-    written.append(path)
-
-    written.append(plot_seat_map(report, folder / "seat_map.png"))
-    written.append(plot_seat_metrics(report, folder / "seat_metrics.png"))
-    return written
-
-
-def comfort_markdown(report: dict) -> str:
-    """The seat-selection report as Markdown: verdict, ranked table, every row at every speed."""
-    crit = report["criterion"]
-    unit = crit["unit"]
-    lines = [
-        f"# Ride comfort and seat selection: {report['bus_name']}, {', '.join(report['road'])}",
-        "",
-        f"Model `{report['model']}`, speeds {', '.join(f'{v:g}' for v in report['speeds'])} m/s, "
-        f"flat tail {report['tail']:g} m. Criterion: **{crit['text']}** over the whole crossing.",
-        "",
-        f"**{report['rear_seats']['statement']}**",
-        "",
-        "## Seat selection (best to worst, worst case over the speeds)",
-        "",
-        f"| rank | seat | x [m] | worst {crit['metric']} [{unit}] | at v [m/s] | margin [{unit}] | meets at every speed |",
-        "|---:|---|---:|---:|---:|---:|:---:|",
-    ]
-    for r in report["ranking"]:
-        lines.append(f"| {r['rank']} | {r['seat']} | {r['x_seat']:g} | {r['worst_value']:.4g} | {r['worst_speed']:g} | "
-                     f"{r['margin']:+.4g} | {'yes' if r['meets_limit_at_every_speed'] else 'no'} |")
-    lines += ["", "## Every row at every speed (whole crossing)", ""]
-    for run in report["runs"]:
-        lines += [
-            f"### v = {run['speed']:g} m/s",
-            "",
-            "| rank | seat | x [m] | peak a [m/s^2] | a_w [m/s^2] | VDV [m/s^1.75] | MTVV [m/s^2] | crest | MSDV [m/s^1.5] "
-            f"| ISO 2631-1 label | margin [{unit}] |",
-            "|---:|---|---:|---:|---:|---:|---:|---:|---:|---|---:|",
-        ]
-        for r in run["ranking"]:
-            m = run["seats"][r["seat"]]["all"]
-            cf = "" if m["crest_factor"] is None else f"{m['crest_factor']:.3g}"
-            lines.append(
-                f"| {r['rank']} | {r['seat']} | {r['x_seat']:g} | {m['peak_acceleration']:.4g} | {m['weighted_rms']:.4g} | "
-                f"{m['vdv']:.4g} | {m['mtvv']:.4g} | {cf} | {m['msdv']:.4g} | {m['comfort_label']} | {r['margin']:+.4g} |"
-            )
-        lines.append("")
-    lines += [
-        "## Notes",
-        "",
-        f"- Comfort labels: {report['label_rule']}.",
-        f"- Rear seats: {report['rear_seats']['rule']}.",
-    ]
-    if report["seat_rows"]["pitch_source"]:
-        lines.append(f"- Seat rows: {report['seat_rows']['pitch_source']}.")
-    lines += [f"- {note}." for note in report["notes"]]
-    return "\n".join(lines) + "\n"

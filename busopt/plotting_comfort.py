@@ -1,4 +1,4 @@
-"""Comfort figures: the seat map along the body, from a ``run_comfort`` report (plain data only).
+"""Comfort figures: the seat map along the body, from a ``comfort.json`` report (plain data only).
 
 Like :mod:`busopt.plotting`, every function builds its own :class:`matplotlib.figure.Figure` and
 writes it with :func:`busopt.plotting.save_figure` (Agg canvas, legible at its saved size); pyplot

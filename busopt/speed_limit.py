@@ -38,7 +38,6 @@ import os
 import threading
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -48,7 +47,7 @@ from .bus import ParameterError
 from .comfort import ComfortCriterion
 from .models.common import parameter_vector
 from .comfort import crossing_comfort_function
-from .simulate import OUTPUT_ROW, crossing_function, crossing_inputs, hermite_peak, plan_phases, seat_name
+from .simulate import OUTPUT_ROW, SolverOptions, crossing_function, crossing_inputs, hermite_peak, plan_phases, seat_name
 from .validity import check_speed, road_warnings
 
 
@@ -57,8 +56,9 @@ __all__ = [
     "Crossing",
     "road_names",
     "comfort_bands",
-    "run_speed_limit",
-    "write_speed_limit_outputs",
+    "RoadLimit",
+    "SpeedLimitResult",
+    "speed_limits",
     "KMH",
 ]
 
@@ -637,70 +637,204 @@ def comfort_bands(crossing: Crossing, buses: list, seats, settings: SpeedLimitSe
     }
 
 
-# -- the command ---------------------------------------------------------------------------------
+# -- the API -------------------------------------------------------------------------------------
 
 
-def _criterion_seats(cfg, seats) -> tuple:
-    """``speed_limit.seats``, else the config's seats (:attr:`RunConfig.seat_positions`)."""
-    if seats is None:
-        seats = cfg.seat_positions
+def _criterion_seats(bus, seats) -> tuple:
+    """The criterion's seats, checked on the body of ``bus``."""
     if not seats:
         raise ParameterError("speed_limit needs at least one seat: set [seats] positions or speed_limit.seats")
-    first, last = cfg.bus.body_range
+    first, last = bus.body_range
     for pos in seats:
         if not first <= pos <= last:
             raise ParameterError(
                 f"speed_limit.seats contains {pos!r} m, off the body; allowed range is [{first:g}, {last:g}] m"
             )
-    return seats
+    return tuple(seats)
 
 
-def run_speed_limit(cfg, settings: SpeedLimitSettings = SpeedLimitSettings(), progress=None) -> dict:
-    """Recommended speed limit of the config's bus on each of its roads (``speed_limits.json``).
+METHOD = ("batch scan of the refined peak, then Illinois regula falsi (bisection-safeguarded) on each "
+          "crossing; band edges are the admissible ends of brackets at most `tolerance` wide")
+
+
+@dataclass(frozen=True, eq=False)  # arrays inside: compared by identity
+class RoadLimit:
+    """The speed limit of one road (one entry of ``speed_limits.json``'s ``roads``).
+
+    Attributes
+    ----------
+    name : str
+        Display name (:func:`road_names`).
+    recommended_limit : float or None
+        [m/s]; None when ``v_min`` itself is uncomfortable.
+    bands : tuple of (float, float)
+        Comfortable speed bands [m/s], each edge the admissible end of a bracket ``tolerance`` wide.
+    limited_by : {"comfort", "v_max", "v_min"}
+    criterion_at_v_min : float
+        The criterion at ``v_min`` (unit of the metric).
+    evaluations : int
+        Crossings simulated for this road.
+    scan_speeds, scan_criterion : ndarray
+        The scan grid [m/s] and the criterion on it.
+    warnings : tuple of RangeWarning
+        The road's range warnings (they hold at every speed).
+    """
+
+    name: str
+    recommended_limit: float | None
+    bands: tuple
+    limited_by: str
+    criterion_at_v_min: float
+    evaluations: int
+    scan_speeds: np.ndarray
+    scan_criterion: np.ndarray
+    warnings: tuple = ()
+
+    def to_dict(self, tolerance: float, criterion: ComfortCriterion) -> dict:
+        """JSON-ready, as in ``speed_limits.json`` (speeds also in km/h)."""
+        limit = self.recommended_limit
+        return {
+            "name": self.name,
+            "recommended_limit": limit,
+            "recommended_limit_kmh": None if limit is None else limit * KMH,
+            "bands": [list(band) for band in self.bands],
+            "bands_kmh": [[lo * KMH, hi * KMH] for lo, hi in self.bands],
+            "tolerance": tolerance,
+            "limit": criterion.limit,
+            "metric": criterion.metric,
+            "limited_by": self.limited_by,
+            "criterion_at_v_min": self.criterion_at_v_min,
+            "evaluations": self.evaluations,
+            "scan": {"speed": self.scan_speeds.tolist(), "criterion": self.scan_criterion.tolist()},
+            "warnings": [w.to_dict() for w in self.warnings],
+        }
+
+
+@dataclass(frozen=True, eq=False)  # arrays inside: compared by identity
+class SpeedLimitResult:
+    """What :func:`speed_limits` found: a limit per road, or why there is none.
+
+    Attributes
+    ----------
+    success : bool
+        Every road has a recommended limit.
+    status : {"ok", "uncomfortable_at_v_min"}
+    message : str
+        One line; on failure it names the first road without a limit and its criterion at ``v_min``.
+    roads : tuple of RoadLimit
+    bus : Bus
+    model : str
+    seats : tuple of float
+        The seats the criterion takes the maximum over [m behind the front axle].
+    criterion : ComfortCriterion
+        The criterion in force (metric and limit).
+    settings : SpeedLimitSettings
+    evaluations : int
+        Crossings simulated in all.
+    seconds : float
+        Wall time [s].
+    """
+
+    success: bool
+    status: str
+    message: str
+    roads: tuple
+    bus: object
+    model: str
+    seats: tuple
+    criterion: ComfortCriterion
+    settings: SpeedLimitSettings
+    evaluations: int
+    seconds: float
+
+    def to_dict(self) -> dict:
+        """JSON-ready: the content of ``speed_limits.json``."""
+        criterion, settings = self.criterion, self.settings
+        return {
+            "success": self.success,
+            "message": self.message,
+            "units": {"speed": "m/s", "speed_kmh": "km/h", "limit": criterion.unit, "tolerance": "m/s"},
+            "model": self.model,
+            "bus": dataclasses.asdict(self.bus),
+            "seats": [seat_name(s) for s in self.seats],
+            "metric": criterion.metric,
+            "limit": criterion.limit,
+            "criterion": criterion.describe(),
+            "v_min": settings.v_min,
+            "v_max": settings.v_max,
+            "scan_step": settings.scan_step,
+            "tolerance": settings.tolerance,
+            "method": METHOD,
+            "roads": [road.to_dict(settings.tolerance, criterion) for road in self.roads],
+            "evaluations": self.evaluations,
+            "seconds": self.seconds,
+        }
+
+
+def criterion_in_force(settings: SpeedLimitSettings, base: ComfortCriterion) -> ComfortCriterion:
+    """``settings``' metric and limit where given, else those of ``base`` (the run's ``[comfort]``)."""
+    return ComfortCriterion(settings.metric or base.metric, settings.limit if settings.limit is not None else base.limit)
+
+
+def speed_limits(bus, routes, settings: SpeedLimitSettings = SpeedLimitSettings(), *, model: str = "halfcar",
+                 tail: float = 20.0, options: SolverOptions = SolverOptions(),
+                 criterion: ComfortCriterion = ComfortCriterion(), seats=None, progress=None) -> SpeedLimitResult:
+    """Recommended speed limit of ``bus`` on each of ``routes``.
 
     Parameters
     ----------
-    cfg : RunConfig
+    bus : Bus
+    routes : sequence of Route
+        The roads, each crossed at constant speed.
     settings : SpeedLimitSettings
+        Speed range [m/s], scan step, tolerance; its ``metric``, ``limit`` and ``seats`` override
+        ``criterion`` and ``seats``.
+    model : {"halfcar", "paper"}
+    tail : float
+        Flat road after the last feature [m].
+    options : SolverOptions
+        Integrator tolerances and output grid of the run (the scan loosens them).
+    criterion : ComfortCriterion
+        The run's comfort criterion (metric, limit), unless ``settings`` gives its own.
+    seats : sequence of float, optional
+        Seats [m behind the front axle] the criterion takes the maximum over when ``settings.seats``
+        is None; default :meth:`Bus.default_seats`.
     progress : callable(str), optional
-        Receives one line per road.
+        Receives one line per road (and per block of a long scan).
 
     Returns
     -------
-    dict
-        ``success``, ``message``, the criterion, the range and tolerance, and ``roads``: per road
-        ``name``, ``recommended_limit`` [m/s] (None when ``v_min`` itself is uncomfortable),
-        ``recommended_limit_kmh``, ``bands`` [[lo, hi] m/s], ``bands_kmh``, ``tolerance``,
-        ``limit``, ``metric``, ``limited_by`` (``comfort``, ``v_max`` or ``v_min``), ``scan``.
+    SpeedLimitResult
+        ``success`` False (``status`` ``uncomfortable_at_v_min``) when some road is uncomfortable
+        already at ``v_min``: that road's ``recommended_limit`` is None.
+
+    Raises
+    ------
+    ParameterError
+        A seat off the body, no seat, or a scan of more than :data:`MAX_SCAN_SPEEDS` speeds.
     """
     progress = progress or (lambda message: None)
     check_scan_size(settings)
-    seats = _criterion_seats(cfg, settings.seats)
-    criterion = settings.criterion(cfg)
+    if settings.seats is not None:
+        seats = settings.seats
+    elif seats is None:
+        seats = bus.default_seats()
+    seats = _criterion_seats(bus, seats)
+    criterion = criterion_in_force(settings, criterion)
     started = time.perf_counter()
-    buses = [np.asarray(parameter_vector(cfg.bus), float)]
+    buses = [np.asarray(parameter_vector(bus), float)]
     roads, failures, evaluations = [], [], 0
-    for name, route in zip(road_names(cfg.routes), cfg.routes):
+    for name, route in zip(road_names(routes), routes):
         t0 = time.perf_counter()
-        crossing = Crossing(route, cfg.bus.wheelbase, cfg.tail, cfg.model, cfg.options, name)
+        crossing = Crossing(route, bus.wheelbase, tail, model, options, name)
         found = comfort_bands(crossing, buses, seats, settings, criterion.limit, criterion.metric, progress)
         limit = found["recommended_limit"]
-        entry = {
-            "name": name,
-            "recommended_limit": limit,
-            "recommended_limit_kmh": None if limit is None else limit * KMH,
-            "bands": found["bands"],
-            "bands_kmh": [[lo * KMH, hi * KMH] for lo, hi in found["bands"]],
-            "tolerance": settings.tolerance,
-            "limit": criterion.limit,
-            "metric": criterion.metric,
-            "limited_by": found["limited_by"],
-            "criterion_at_v_min": found["criterion_at_v_min"],
-            "evaluations": found["evaluations"],
-            "scan": found["scan"],
-            "warnings": [w.to_dict() for w in road_warnings(route)],
-        }
-        roads.append(entry)
+        roads.append(RoadLimit(
+            name=name, recommended_limit=limit, bands=tuple(tuple(band) for band in found["bands"]),
+            limited_by=found["limited_by"], criterion_at_v_min=found["criterion_at_v_min"],
+            evaluations=found["evaluations"], scan_speeds=np.asarray(found["scan"]["speed"]),
+            scan_criterion=np.asarray(found["scan"]["criterion"]), warnings=tuple(road_warnings(route)),
+        ))
         evaluations += found["evaluations"]
         if limit is None:
             failures.append(
@@ -713,51 +847,10 @@ def run_speed_limit(cfg, settings: SpeedLimitSettings = SpeedLimitSettings(), pr
         else:
             progress(f"speed-limit {name}: {limit:.2f} m/s ({limit * KMH:.1f} km/h), "
                      f"{len(found['bands'])} band(s), in {time.perf_counter() - t0:.2f} s")
-    return {
-        "success": not failures,
-        "message": failures[0] if failures else "speed limits found on every road",
-        "units": {"speed": "m/s", "speed_kmh": "km/h", "limit": criterion.unit, "tolerance": "m/s"},
-        "model": cfg.model,
-        "bus": dataclasses.asdict(cfg.bus),
-        "seats": [seat_name(s) for s in seats],
-        "metric": criterion.metric,
-        "limit": criterion.limit,
-        "criterion": criterion.describe(),
-        "v_min": settings.v_min,
-        "v_max": settings.v_max,
-        "scan_step": settings.scan_step,
-        "tolerance": settings.tolerance,
-        "method": "batch scan of the refined peak, then Illinois regula falsi (bisection-safeguarded) on each "
-                  "crossing; band edges are the admissible ends of brackets at most `tolerance` wide",
-        "roads": roads,
-        "evaluations": evaluations,
-        "seconds": time.perf_counter() - started,
-    }
-
-
-def speed_limit_table(result: dict) -> str:
-    """The Markdown table of roads and limits."""
-    lines = [
-        f"Speed limits: {result['criterion']} at seats {', '.join(result['seats'])}; "
-        f"speeds {result['v_min']:g}-{result['v_max']:g} m/s, edges to {result['tolerance']:g} m/s.",
-        "",
-        "| road | limit [m/s] | limit [km/h] | limited by | comfortable bands [m/s] |",
-        "|---|---:|---:|---|---|",
-    ]
-    for road in result["roads"]:
-        lim = road["recommended_limit"]
-        bands = ", ".join(f"{lo:.2f}-{hi:.2f}" for lo, hi in road["bands"]) or "none"
-        lims = ("-", "-") if lim is None else (f"{lim:.2f}", f"{lim * KMH:.1f}")
-        lines.append(f"| {road['name']} | {lims[0]} | {lims[1]} | {road['limited_by']} | {bands} |")
-    return "\n".join(lines) + "\n"
-
-
-def write_speed_limit_outputs(result: dict, folder) -> None:
-    """Write ``speed_limits.json``, ``speed_limits.md`` and ``speed_limits.png`` into ``folder``."""
-    from .outputs import write_json
-    from .plotting_design import plot_speed_limits
-
-    folder = Path(folder)
-    write_json(folder / "speed_limits.json", result)
-    (folder / "speed_limits.md").write_text(speed_limit_table(result))
-    plot_speed_limits(result, folder / "speed_limits.png")
+    return SpeedLimitResult(
+        success=not failures,
+        status="uncomfortable_at_v_min" if failures else "ok",
+        message=failures[0] if failures else "speed limits found on every road",
+        roads=tuple(roads), bus=bus, model=model, seats=seats, criterion=criterion, settings=settings,
+        evaluations=evaluations, seconds=time.perf_counter() - started,
+    )

@@ -19,12 +19,11 @@ from busopt.comfort import (
     _hermite,
     comfort_label,
     comfort_metrics,
-    default_seat_rows,
-    run_comfort,
     weighting_response,
-    write_comfort_outputs,
 )
+from busopt.commands.comfort import write_comfort_outputs
 from busopt.road import CosineSection, Hump, Route
+from busopt.seats import comfort_report, default_seat_rows
 from busopt.simulate import INTEGRAL_NAMES, PointSeries, SimulationResult, SolverOptions, simulate
 from busopt.weighting import weighting_response as original_response
 
@@ -302,9 +301,9 @@ def test_criterion_defaults_and_table():
         (lambda: ComfortCriterion(limit="high"), "comfort.limit must be a number in m/s^2, got 'high'"),
         (lambda: ComfortCriterion.from_table({"xyz": 1}), "unknown key comfort.xyz; allowed keys are limit, metric"),
         (lambda: default_seat_rows(PAPER_BUS, pitch=0.0), "seat pitch = 0.0 m must be a positive number"),
-        (lambda: run_comfort(PAPER_BUS, SECTION, [6.0], seats=[11.0]), "seat position 11.0 m is off the body"),
-        (lambda: run_comfort(PAPER_BUS, SECTION, [6.0, -1.0]), "speed = -1.0 m/s must be a positive number"),
-        (lambda: run_comfort(PAPER_BUS, SECTION, []), "comfort needs at least one speed"),
+        (lambda: comfort_report(PAPER_BUS, SECTION, [6.0], seats=[11.0]), "seat position 11.0 m is off the body"),
+        (lambda: comfort_report(PAPER_BUS, SECTION, [6.0, -1.0]), "speed = -1.0 m/s must be a positive number"),
+        (lambda: comfort_report(PAPER_BUS, SECTION, []), "comfort needs at least one speed"),
     ],
 )
 def test_bad_comfort_input_is_one_clear_line(call, message):
@@ -330,13 +329,13 @@ def test_default_seat_rows_span_the_body_at_the_pitch(bus):
 @pytest.fixture(scope="module")
 def report():
     lines = []
-    rep = run_comfort(CITY_BUS, SECTION, [5.0, 9.0], None, "halfcar", 10.0, SolverOptions(),
-                      ComfortCriterion("weighted_rms", 0.315), progress=lines.append)
+    rep = comfort_report(CITY_BUS, SECTION, [5.0, 9.0], tail=10.0, criterion=ComfortCriterion("weighted_rms", 0.315),
+                         progress=lines.append).to_dict()
     rep["_progress"] = lines
     return rep
 
 
-def test_run_comfort_covers_every_row_speed_and_window(report):
+def test_comfort_report_covers_every_row_speed_and_window(report):
     assert len(report.pop("_progress", ["x", "y"])) == 2
     rows = report["seat_rows"]["positions"]
     assert rows == list(default_seat_rows(CITY_BUS))

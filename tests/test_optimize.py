@@ -10,20 +10,20 @@ from conftest import run_benchmark_quick
 
 from busopt.bus import Bus, ParameterError
 from busopt.comfort import ComfortCriterion
-from busopt.config import RunConfig
 from busopt.optimize import (
     TABLE6_PAIRS,
     LoadCase,
     OptimizeSettings,
+    OptimizeInputs,
     Run,
     frequencies,
-    run_optimize,
+    optimize,
     sags,
-    write_optimize_outputs,
 )
+from busopt.commands.optimize import write_optimize_outputs
 from busopt.road import CosineSection, Route
 from busopt.simulate import SolverOptions, simulate
-from busopt.speed_limit import SpeedLimitSettings, run_speed_limit
+from busopt.speed_limit import SpeedLimitSettings, speed_limits
 
 OPTIONS = SolverOptions(sample_spacing=0.1, min_samples=21)
 SECTION = Route.single(CosineSection(0.03, 10.6, 2), "paper section")
@@ -33,8 +33,21 @@ CITY_SEATS = (-2.7, 3.0, 9.3)
 
 
 def _cfg(bus=CITY, speeds=(6.0,), seats=CITY_SEATS, limit=0.5, routes=(SECTION,)):
-    return RunConfig(bus=bus, seats=seats, route=routes[0], routes=routes, speeds=speeds, tail=5.0, options=OPTIONS,
-                     criterion=ComfortCriterion("peak", limit))
+    return OptimizeInputs(bus=bus, routes=routes, speeds=speeds, seats=seats, tail=5.0, options=OPTIONS,
+                          criterion=ComfortCriterion("peak", limit))
+
+
+def _optimize(cfg, settings):
+    """The ``result.json`` content of :func:`optimize` on ``cfg`` (OptimizeInputs or RunConfig)."""
+    return optimize(cfg.bus, cfg.routes, cfg.speeds, settings, model=cfg.model, tail=cfg.tail, options=cfg.options,
+                    criterion=cfg.criterion, seats=cfg.seats).to_dict()
+
+
+def _limit(bus, settings):
+    """The recommended limit [m/s] of ``bus`` on the section at peak |a| <= 0.5 m/s^2."""
+    result = speed_limits(bus, (SECTION,), settings, tail=5.0, options=OPTIONS, criterion=ComfortCriterion("peak", 0.5),
+                          seats=CITY_SEATS)
+    return result.roads[0].recommended_limit
 
 
 def _fresh_peak(bus, design, speeds, seat):
@@ -121,7 +134,7 @@ def test_static_constraints_formulas():
 
 def test_optimum_no_worse_than_a_fine_grid_and_equal_to_a_fresh_simulation():
     cfg = _cfg(speeds=(6.0,))
-    result = run_optimize(cfg, OptimizeSettings(scan_points=7, starts=2))
+    result = _optimize(cfg, OptimizeSettings(scan_points=7, starts=2))
     assert result["success"], result["message"]
     run = Run(cfg, OptimizeSettings(), lambda m: None)
     p = run.p
@@ -142,7 +155,7 @@ def test_iso_weighted_rms_objective_equals_the_weighted_simulation():
     from busopt.comfort import comfort_metrics
 
     cfg = dataclasses.replace(_cfg(speeds=(6.0,)), criterion=ComfortCriterion("weighted_rms", 0.3))
-    result = run_optimize(cfg, OptimizeSettings(objective="comfort", scan_points=5, starts=2))
+    result = _optimize(cfg, OptimizeSettings(objective="comfort", scan_points=5, starts=2))
     assert result["success"], result["message"]
     assert result["objective_unit"] == "m/s^2" and "a_w at the worst seat" in result["objective_text"]
     bus = CITY.replace(k_front=result["k_front"], k_rear=result["k_rear"])
@@ -159,10 +172,10 @@ def test_parallel_starts_and_abandoned_starts_leave_the_winner_unchanged(monkeyp
 
     cfg = _cfg(bus=PAPER, seats=(0.0, 4.5, 9.0))
     settings = OptimizeSettings(scan_points=9, starts=4)
-    fast = run_optimize(cfg, settings)
+    fast = _optimize(cfg, settings)
     monkeypatch.setattr(run_module, "THREADS", 1)
     monkeypatch.setattr(run_module, "ABANDON_MARGIN", math.inf)
-    serial = run_optimize(cfg, settings)
+    serial = _optimize(cfg, settings)
     assert fast["success"] and serial["success"]
     assert any(s["abandoned"] for s in fast["starts"]) and not any(s["abandoned"] for s in serial["starts"])
     for start in fast["starts"]:
@@ -215,8 +228,8 @@ def test_free_damping_abandonment_keeps_a_winner_that_overshoots_early():
     # start had already finished 2 % above its optimum: the session-2 rule (5 % above a finished
     # start from iteration 6) would have abandoned it; this one must let it converge.
     route = Route.single(CosineSection(0.03, 10.6, 2), "paper section")
-    cfg = RunConfig(bus=CITY, seats=(0.0, 4.5, 9.0), route=route, routes=(route,), speeds=(4.0, 8.0), tail=20.0,
-                    options=SolverOptions(), criterion=ComfortCriterion("peak", 0.5))
+    cfg = OptimizeInputs(bus=CITY, routes=(route,), speeds=(4.0, 8.0), seats=(0.0, 4.5, 9.0), tail=20.0,
+                         options=SolverOptions(), criterion=ComfortCriterion("peak", 0.5))
     run = Run(cfg, OptimizeSettings(free_damping=True), lambda m: None)
     scan = run.scan()
     design = scan["designs"][scan["minima"][0]]
@@ -258,8 +271,8 @@ def test_sag_multiplier_is_the_price_of_the_bound():
     # At 3 m/s the softest springs win, so the rear sag limit is active; relaxing it by 0.01 m must
     # change the optimum by about the multiplier times 0.01.
     cfg = _cfg(speeds=(3.0,))
-    base = run_optimize(cfg, OptimizeSettings(scan_points=7, starts=2, sag_bounds=(0.05, 0.25)))
-    relaxed = run_optimize(cfg, OptimizeSettings(scan_points=7, starts=2, sag_bounds=(0.05, 0.26)))
+    base = _optimize(cfg, OptimizeSettings(scan_points=7, starts=2, sag_bounds=(0.05, 0.25)))
+    relaxed = _optimize(cfg, OptimizeSettings(scan_points=7, starts=2, sag_bounds=(0.05, 0.26)))
     active = [c for c in base["constraints"] if c["active"]]
     assert [(c["name"], c["sense"]) for c in active] == [("sag rear axle", "<=")]
     price = active[0]["multiplier"]
@@ -271,7 +284,7 @@ def test_sag_multiplier_is_the_price_of_the_bound():
 
 
 def test_result_fields_comparisons_and_outputs(tmp_path):
-    result = run_optimize(_cfg(speeds=(5.0, 7.0)), OptimizeSettings(scan_points=5, starts=1, start_from_bus=True))
+    result = _optimize(_cfg(speeds=(5.0, 7.0)), OptimizeSettings(scan_points=5, starts=1, start_from_bus=True))
     for key in ("success", "status", "message", "k_front", "k_rear", "ratio", "c_front", "c_rear", "objective",
                 "constraints", "iterations", "seconds", "start_won", "starts", "comparisons"):
         assert key in result
@@ -290,7 +303,7 @@ def test_result_fields_comparisons_and_outputs(tmp_path):
 
 def test_load_cases_are_scenarios_and_sag_applies_to_each():
     laden = LoadCase("laden", (("mass", 16000.0), ("pitch_inertia", 195000.0)))
-    result = run_optimize(_cfg(speeds=(6.0,)), OptimizeSettings(scan_points=5, starts=1, load_cases=(laden,)))
+    result = _optimize(_cfg(speeds=(6.0,)), OptimizeSettings(scan_points=5, starts=1, load_cases=(laden,)))
     assert {s["load_case"] for s in result["scenarios"]} == {"config", "laden"}
     sag_names = {c["name"] for c in result["constraints"] if c["kind"] == "sag"}
     assert "sag rear axle (laden)" in sag_names and "sag rear axle (config)" in sag_names
@@ -301,7 +314,7 @@ def test_load_cases_are_scenarios_and_sag_applies_to_each():
 
 def test_infeasible_threshold_fails_loudly_with_the_best_point(tmp_path):
     cfg = _cfg(bus=PAPER, seats=(0.0, 4.5, 9.0), speeds=(10.0,), limit=0.5)
-    result = run_optimize(cfg, OptimizeSettings(scan_points=5, starts=1, comfort_constraint=True))
+    result = _optimize(cfg, OptimizeSettings(scan_points=5, starts=1, comfort_constraint=True))
     assert result["success"] is False
     message = result["message"]
     assert message.startswith("infeasible: comfort: peak |a| at seat@") and "cannot be met" in message
@@ -315,7 +328,7 @@ def test_infeasible_threshold_fails_loudly_with_the_best_point(tmp_path):
 
 def test_sag_limits_that_exclude_the_stiffness_bounds_are_a_parameter_error():
     with pytest.raises(ParameterError, match=r"optimize.sag_bounds \[0.05, 0.25\] m need k_rear in"):
-        run_optimize(_cfg(), OptimizeSettings(k_rear_bounds=(50e3, 100e3)))
+        _optimize(_cfg(), OptimizeSettings(k_rear_bounds=(50e3, 100e3)))
 
 
 @pytest.mark.parametrize(
@@ -355,7 +368,7 @@ def test_from_table_defaults_and_switches():
 def test_wheelbase_changing_load_case_is_rejected():
     case = LoadCase("moved", (("cg_to_front_axle", 4.0),))
     with pytest.raises(ParameterError, match="the wheelbase must stay 5.9 m"):
-        run_optimize(_cfg(), OptimizeSettings(load_cases=(case,)))
+        _optimize(_cfg(), OptimizeSettings(load_cases=(case,)))
 
 
 # -- max speed limit -------------------------------------------------------------------------------
@@ -364,18 +377,14 @@ def test_wheelbase_changing_load_case_is_rejected():
 def test_max_speed_limit_is_verified_by_the_speed_limit_search():
     speed_limit = SpeedLimitSettings(v_min=1.0, v_max=10.0, scan_step=0.5)
     cfg = _cfg(limit=0.5)
-    result = run_optimize(cfg, OptimizeSettings(objective="max-speed-limit", scan_points=3, starts=1,
+    result = _optimize(cfg, OptimizeSettings(objective="max-speed-limit", scan_points=3, starts=1,
                                                 speed_limit=speed_limit))
     assert result["success"], result["message"]
     assert result["objective_unit"] == "m/s"
     bus = CITY.replace(k_front=result["k_front"], k_rear=result["k_rear"])
-    check = run_speed_limit(RunConfig(bus=bus, seats=CITY_SEATS, route=SECTION, routes=(SECTION,), tail=5.0,
-                                      options=OPTIONS, criterion=ComfortCriterion("peak", 0.5)), speed_limit)
-    assert result["objective"] == pytest.approx(check["roads"][0]["recommended_limit"], abs=1e-9)
+    assert result["objective"] == pytest.approx(_limit(bus, speed_limit), abs=1e-9)
     # The config's own design is sag-feasible and no better (IPOPT starts from the scan, not from it).
-    start = run_speed_limit(
-        RunConfig(bus=CITY, seats=CITY_SEATS, route=SECTION, routes=(SECTION,), tail=5.0, options=OPTIONS,
-                  criterion=ComfortCriterion("peak", 0.5)), speed_limit)["roads"][0]["recommended_limit"]
+    start = _limit(CITY, speed_limit)
     assert result["objective"] >= start - 0.01, (result["objective"], start)
     assert result["objective_kmh"] == pytest.approx(result["objective"] * 3.6)
 
@@ -418,7 +427,7 @@ def test_max_speed_limit_beats_a_brute_force_grid_on_the_undamped_paper_bus():
 
     cfg = load_config(None)
     settings = OptimizeSettings(objective="max-speed-limit", speed_limit=SpeedLimitSettings(v_max=8.0))
-    result = run_optimize(cfg, settings)
+    result = _optimize(cfg, settings)
     assert result["success"], result["message"]
     assert all(s["converged"] for s in result["starts"])
     run = Run(cfg, settings, lambda m: None)

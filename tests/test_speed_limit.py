@@ -21,10 +21,9 @@ from busopt.speed_limit import (
     _criterion,
     _refine_crossings,
     comfort_bands,
-    run_speed_limit,
-    speed_limit_table,
-    write_speed_limit_outputs,
+    speed_limits,
 )
+from busopt.commands.speed_limit import speed_limit_table, write_speed_limit_outputs
 
 PAPER = Bus.yutong_zk6105()
 SEATS = (0.0, 4.5, 9.0)
@@ -39,6 +38,12 @@ SECTION = Route.single(CosineSection(0.03, 10.6, 2), "paper section")
 def _cfg(route=SECTION, bus=PAPER, limit=0.5, routes=None):
     return RunConfig(bus=bus, seats=SEATS, route=route, routes=routes or (route,), tail=TAIL, options=OPTIONS,
                      criterion=ComfortCriterion("peak", limit))
+
+
+def _limits(cfg, settings):
+    """The ``speed_limits.json`` content of the config's run."""
+    return speed_limits(cfg.bus, cfg.routes, settings, model=cfg.model, tail=cfg.tail, options=cfg.options,
+                        criterion=cfg.criterion, seats=cfg.seat_positions).to_dict()
 
 
 def _brute(route, speeds, bus=PAPER):
@@ -120,7 +125,7 @@ def test_bracket_refinement_closes_each_bracket_to_the_tolerance():
 
 def test_recommended_limit_against_a_dense_brute_force_scan():
     settings = SpeedLimitSettings(v_min=1.0, v_max=8.0, scan_step=0.5, tolerance=0.01)
-    result = run_speed_limit(_cfg(), settings)
+    result = _limits(_cfg(), settings)
     road = result["roads"][0]
     limit = road["recommended_limit"]
     assert result["success"] and road["limited_by"] == "comfort"
@@ -141,7 +146,7 @@ def test_recommended_limit_against_a_dense_brute_force_scan():
 
 def test_a_resonance_band_above_the_first_band():
     settings = SpeedLimitSettings(v_min=1.0, v_max=12.0, scan_step=0.25, tolerance=0.01)
-    road = run_speed_limit(_cfg(LOW_SECTION), settings)["roads"][0]
+    road = _limits(_cfg(LOW_SECTION), settings)["roads"][0]
     bands = road["bands"]
     assert len(bands) == 2, bands
     (a0, a1), (b0, b1) = bands
@@ -157,7 +162,7 @@ def test_a_resonance_band_above_the_first_band():
 
 
 def test_no_comfortable_speed_at_v_min_fails_loudly():
-    result = run_speed_limit(_cfg(limit=0.01), SpeedLimitSettings(v_min=2.0, v_max=4.0, scan_step=0.5))
+    result = _limits(_cfg(limit=0.01), SpeedLimitSettings(v_min=2.0, v_max=4.0, scan_step=0.5))
     assert result["success"] is False
     road = result["roads"][0]
     assert road["recommended_limit"] is None and road["limited_by"] == "v_min" and road["bands"] == []
@@ -165,18 +170,18 @@ def test_no_comfortable_speed_at_v_min_fails_loudly():
 
 
 def test_whole_range_comfortable_is_limited_by_v_max():
-    road = run_speed_limit(_cfg(limit=50.0), SpeedLimitSettings(v_min=1.0, v_max=3.0, scan_step=1.0))["roads"][0]
+    road = _limits(_cfg(limit=50.0), SpeedLimitSettings(v_min=1.0, v_max=3.0, scan_step=1.0))["roads"][0]
     assert road["bands"] == [[1.0, 3.0]] and road["recommended_limit"] == 3.0 and road["limited_by"] == "v_max"
 
 
 def test_several_roads_and_the_config_criterion():
     hump = Route.single(Hump(0.05, 3.7), "hump")
     cfg = _cfg(routes=(SECTION, hump), limit=2.0)
-    result = run_speed_limit(cfg, SpeedLimitSettings(v_min=1.0, v_max=6.0, scan_step=0.5))
+    result = _limits(cfg, SpeedLimitSettings(v_min=1.0, v_max=6.0, scan_step=0.5))
     assert [r["name"] for r in result["roads"]] == ["paper section", "hump"]
     assert all(r["limit"] == 2.0 and r["metric"] == "peak" for r in result["roads"])
     # A [speed_limit] limit overrides the [comfort] one.
-    over = run_speed_limit(cfg, SpeedLimitSettings(limit=0.5, v_min=1.0, v_max=6.0, scan_step=0.5))
+    over = _limits(cfg, SpeedLimitSettings(limit=0.5, v_min=1.0, v_max=6.0, scan_step=0.5))
     assert over["roads"][0]["recommended_limit"] < result["roads"][0]["recommended_limit"]
 
 
@@ -195,7 +200,7 @@ def test_iso_weighted_rms_limit_against_the_weighted_simulation():
 
     cfg = dataclasses.replace(_cfg(), criterion=ComfortCriterion("weighted_rms", 0.2))
     settings = SpeedLimitSettings(v_min=1.0, v_max=8.0, scan_step=1.0, tolerance=0.01)
-    result = run_speed_limit(cfg, settings)
+    result = _limits(cfg, settings)
     road = result["roads"][0]
     assert road["metric"] == "weighted_rms" and result["units"]["limit"] == "m/s^2"
     limit = road["recommended_limit"]
@@ -226,7 +231,7 @@ def test_bad_speed_limit_settings_are_one_line_errors(table, message):
 
 
 def test_outputs_json_markdown_and_figure(tmp_path):
-    result = run_speed_limit(_cfg(LOW_SECTION), SpeedLimitSettings(v_min=1.0, v_max=12.0, scan_step=0.5))
+    result = _limits(_cfg(LOW_SECTION), SpeedLimitSettings(v_min=1.0, v_max=12.0, scan_step=0.5))
     write_speed_limit_outputs(result, tmp_path)
     data = json.loads((tmp_path / "speed_limits.json").read_text())
     road = data["roads"][0]

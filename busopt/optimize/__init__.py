@@ -61,8 +61,8 @@ be met (or IPOPT's status), and the best point found is in the result.
 from __future__ import annotations
 
 from .problem import frequencies, sags
-from .run import TABLE6_PAIRS, Run, run_optimize, write_optimize_outputs
+from .run import TABLE6_PAIRS, DesignResult, OptimizeInputs, Run, optimize
 from .settings import OBJECTIVES, LoadCase, OptimizeSettings
 
-__all__ = ["OptimizeSettings", "LoadCase", "run_optimize", "write_optimize_outputs", "OBJECTIVES", "TABLE6_PAIRS",
+__all__ = ["OptimizeSettings", "LoadCase", "optimize", "DesignResult", "OptimizeInputs", "OBJECTIVES", "TABLE6_PAIRS",
            "frequencies", "sags", "Run"]

@@ -1,4 +1,4 @@
-"""The ``[optimize]`` settings and load cases of :func:`busopt.optimize.run_optimize`."""
+"""The ``[optimize]`` settings and load cases of :func:`busopt.optimize.optimize`."""
 
 from __future__ import annotations
 

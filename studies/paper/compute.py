@@ -558,8 +558,7 @@ def nlp_section(bus: Bus, sets: dict, design: dict, settings: StudySettings, pro
     two must agree (the NLP may do better between grid points, or end in a local minimum);
     ``busopt limits`` — the NLP layer's defaults (static sag and suspension travel of a real bus).
     """
-    from busopt.config import RunConfig
-    from busopt.optimize import OptimizeSettings, run_optimize
+    from busopt.optimize import OptimizeSettings, optimize
 
     pv = paper_values()
     speeds = tuple(pv["speeds"]["values"])
@@ -572,9 +571,6 @@ def nlp_section(bus: Bus, sets: dict, design: dict, settings: StudySettings, pro
             b = bus_of(bus, bus.k_front, bus.k_rear)
             if model == "halfcar_damped":
                 b = b.replace(c_front=dampers[0], c_rear=dampers[1])
-            cfg = RunConfig(bus=b, seats=(0.0, bus.wheelbase), route=route, routes=(route,),
-                            model="paper" if model == "paper" else "halfcar", speeds=speeds, tail=settings.tail,
-                            options=settings.options)
             for variant in ("box", "busopt limits"):
                 options = {"objective": "comfort", "scan_points": settings.nlp_scan_points, "starts": settings.nlp_starts,
                            "max_iter": settings.nlp_max_iter}
@@ -582,7 +578,8 @@ def nlp_section(bus: Bus, sets: dict, design: dict, settings: StudySettings, pro
                     options.update(sag_bounds=None, travel_max=None, k_front_bounds=k_box, k_rear_bounds=k_box)
                 progress(f"NLP layer: {model} on parameter set {name}, {variant}")
                 opt = OptimizeSettings(**options)
-                r = run_optimize(cfg, opt)
+                r = optimize(b, (route,), speeds, opt, model="paper" if model == "paper" else "halfcar",
+                             tail=settings.tail, options=settings.options, seats=(0.0, bus.wheelbase)).to_dict()
                 entry = {
                     "set": name, "model": model, "variant": variant, "success": r["success"], "status": r["status"],
                     "message": r["message"], "k_front": r["k_front"], "k_rear": r["k_rear"],
