@@ -211,6 +211,30 @@ class ComfortReport:
         })
 
 
+def _checked_speeds(speeds) -> tuple:
+    """``speeds`` [m/s] as a tuple, each a positive number, at least one."""
+    speeds = tuple(speeds)
+    if not speeds:
+        raise ParameterError("comfort needs at least one speed")
+    for v in speeds:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            raise ParameterError(f"speed = {v!r} m/s must be a positive number")
+    return speeds
+
+
+def _seat_metrics(result, names, seats, criterion: ComfortCriterion) -> dict:
+    """Per seat name: ``x_seat`` [m] and, per window of ``result``, every metric and the margin to the limit."""
+    per_seat = {}
+    for name, x in zip(names, seats):
+        entry = {"x_seat": float(x)}
+        for window, metrics in comfort_metrics_by_window(result, float(x), result.windows, criterion).items():
+            metrics = {"peak_acceleration": metrics.pop("peak_acceleration"), **metrics}
+            metrics["margin"] = criterion.limit - metrics[criterion.field]
+            entry[window] = metrics
+        per_seat[name] = entry
+    return per_seat
+
+
 def comfort_report(
     bus: Bus,
     route: Route,
@@ -259,12 +283,7 @@ def comfort_report(
     ParameterError
         A seat off the body, a bad speed or model (one line, before anything is simulated).
     """
-    speeds = tuple(speeds)
-    if not speeds:
-        raise ParameterError("comfort needs at least one speed")
-    for v in speeds:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-            raise ParameterError(f"speed = {v!r} m/s must be a positive number")
+    speeds = _checked_speeds(speeds)
     configured = bool(seats)
     seats = tuple(seats) if configured else default_seat_rows(bus, pitch)
     check_seats(bus, seats)
@@ -279,14 +298,7 @@ def comfort_report(
         start = time.perf_counter()
         res = simulate(bus, route, float(v), model=model, tail=tail, options=options, comfort=True)
         windows = res.windows
-        per_seat = {}
-        for name, x in zip(names, seats):
-            entry = {"x_seat": float(x)}
-            for window, metrics in comfort_metrics_by_window(res, float(x), windows, criterion).items():
-                metrics = {"peak_acceleration": metrics.pop("peak_acceleration"), **metrics}
-                metrics["margin"] = criterion.limit - metrics[criterion.field]
-                entry[window] = metrics
-            per_seat[name] = entry
+        per_seat = _seat_metrics(res, names, seats, criterion)
         ranking = rank_seats({n: per_seat[n]["all"][criterion.field] for n in names}, per_seat, criterion)
         profile = metrics_along_body(res, xs_map)
         seat_map.append({"speed": float(v), **{k: [_finite(a) for a in profile[k]] for k in _MAP_KEYS}})

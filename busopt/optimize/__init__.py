@@ -61,7 +61,8 @@ be met (or IPOPT's status), and the best point found is in the result.
 from __future__ import annotations
 
 from .problem import frequencies, sags
-from .run import TABLE6_PAIRS, DesignResult, OptimizeInputs, Run, optimize
+from .design import DesignResult, OptimizeInputs, optimize
+from .run import TABLE6_PAIRS, Run
 from .settings import OBJECTIVES, LoadCase, OptimizeSettings
 
 __all__ = ["OptimizeSettings", "LoadCase", "optimize", "DesignResult", "OptimizeInputs", "OBJECTIVES", "TABLE6_PAIRS",
