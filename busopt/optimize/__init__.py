@@ -61,8 +61,9 @@ be met (or IPOPT's status), and the best point found is in the result.
 from __future__ import annotations
 
 from .problem import frequencies, sags
-from .run import Run, run_optimize, write_optimize_outputs
+from .design import DesignResult, OptimizeInputs, optimize
+from .run import Run
 from .settings import OBJECTIVES, LoadCase, OptimizeSettings
 
-__all__ = ["OptimizeSettings", "LoadCase", "run_optimize", "write_optimize_outputs", "OBJECTIVES",
+__all__ = ["OptimizeSettings", "LoadCase", "optimize", "DesignResult", "OptimizeInputs", "OBJECTIVES",
            "frequencies", "sags", "Run"]

@@ -1,15 +1,13 @@
-"""A run of :func:`run_optimize`: the batch scan, the IPOPT starts with their exchange rounds, and the
-result (``result.json``)."""
+"""The machinery of one :func:`busopt.optimize.optimize`: the batch scan, the IPOPT starts with their
+exchange rounds, the a-posteriori reports of designs (:class:`Run`)."""
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 import numpy as np
 
@@ -18,7 +16,6 @@ from ..simulate import hermite_peak, seat_name
 from .limit_search import LimitSearch
 from .nlp import CANDIDATE_FRACTION, IPOPT_OK, Solver, widen
 from .problem import DESIGN, Problem
-from .settings import OptimizeSettings
 
 _MAX_ROUNDS = 12
 #: A start is abandoned when its feasible iterate is more than ABANDON_MARGIN above a converged
@@ -74,11 +71,12 @@ def _grid_minima(merit: np.ndarray, shape: tuple) -> list[int]:
 
 
 class Run:
-    """One :func:`run_optimize`: the problem, its NLP builder, the scan and the starts.
+    """One :func:`busopt.optimize.optimize`: the problem, its NLP builder, the scan and the starts.
 
     Parameters
     ----------
-    cfg : RunConfig
+    cfg : busopt.optimize.design.OptimizeInputs
+        (or any object with its attributes)
     settings : OptimizeSettings
     progress : callable(str)
     """
@@ -497,179 +495,3 @@ class Run:
             "c_rear": float(best_design[3]),
             "note": "refined objective on the scan grid (approximate speed limit for max-speed-limit)",
         }
-
-
-def _settings_dict(settings: OptimizeSettings) -> dict:
-    out = {}
-    for f in dataclasses.fields(settings):
-        value = getattr(settings, f.name)
-        if f.name == "load_cases":
-            value = [{"name": c.name, **dict(c.changes)} for c in value]
-        elif f.name == "speed_limit":
-            value = dataclasses.asdict(value)
-        elif isinstance(value, tuple):
-            value = list(value)
-        out[f.name] = value
-    return out
-
-
-def run_optimize(cfg, settings: OptimizeSettings = OptimizeSettings(), progress=None, *, comparisons=()) -> dict:
-    """Optimise the suspension of the config's bus over its scenarios (the ``result.json`` content).
-
-    Parameters
-    ----------
-    cfg : RunConfig
-    settings : OptimizeSettings
-    progress : callable(str), optional
-        Receives progress lines (scan, each IPOPT start).
-    comparisons : sequence of (name, k_front [N/m], k_rear [N/m])
-        Further designs to report beside the optimum under the same scenarios, with the bus's
-        dampers (the CLI passes :data:`busopt.config.DEFAULT_COMPARISONS`).
-
-    Returns
-    -------
-    dict
-        ``success`` (bool), ``status`` (IPOPT's), ``message`` (one line; on failure it names the
-        constraint that could not be met), ``k_front``, ``k_rear`` [N/m], ``ratio``, ``c_front``,
-        ``c_rear`` [N s/m], ``objective`` (m/s^2, or m/s for max-speed-limit), ``constraints``
-        (name, value, bound, active, multiplier, ...), ``iterations``, ``seconds``, ``start_won``,
-        ``starts``, ``comparisons`` (the starting design, then each of ``comparisons``, under the
-        same scenarios), ``scenarios``, ``landscape`` and ``histories`` (figure data), ``settings``.
-        With ``success`` False the design fields hold the best point found.
-
-    Raises
-    ------
-    ParameterError
-        Settings that contradict the config (seats off the body, bounds the sag limits exclude).
-    """
-    progress = progress or (lambda message: None)
-    run = Run(cfg, settings, progress)
-    p = run.p
-    scan = run.scan()
-    starts = []
-    for rank, i in enumerate(scan["minima"][: settings.starts], start=1):
-        starts.append((f"scan {rank}", scan["designs"][i]))
-    if settings.start_from_bus:
-        # The config's bus, clipped into the scan box (the bounds and what the sag limits allow):
-        # the paper's own springs sag far beyond any bus, and IPOPT wanders from there.
-        start = p.start_design.copy()
-        for name in p.design_names:
-            i = DESIGN.index(name)
-            start[i] = float(np.clip(start[i], *p.box[name]))
-        starts.append(("bus", start))
-    results = run.run_starts(starts)
-
-    # Judge every start by a fresh simulation with refined peaks.
-    judged = []
-    for res in results:
-        report = run.report_design(res["label"], res["design"], res["v_lim"], run.multipliers(res))
-        judged.append((res, report))
-
-    def score(item):
-        res, report = item
-        worst = max((-1e300, *[
-            (c["value"] - c["bound"]) / max(abs(c["bound"]), 1e-12) * (1 if c["sense"] == "<=" else -1)
-            for c in report["constraints"] if c["kind"] not in ("bound", "bound-v")
-        ]))
-        ok = res["converged"] and report["feasible"] and report["objective"] is not None
-        obj = report["objective"]
-        obj_score = (-obj if p.max_speed else obj) if obj is not None else math.inf
-        return (0 if ok else 1, max(worst, 0.0) if not ok else 0.0, obj_score)
-
-    judged.sort(key=score)
-    best_res, best = judged[0]
-    success = best_res["converged"] and best["feasible"] and best["objective"] is not None
-    failing = [c for c in best["constraints"] if not c["satisfied"] and c["kind"] not in ("bound", "bound-v")]
-    design_text = (f"k_front = {best['k_front']:.4g} N/m, k_rear = {best['k_rear']:.4g} N/m"
-                   + (f", c_front = {best['c_front']:.4g}, c_rear = {best['c_rear']:.4g} N s/m" if settings.free_damping else ""))
-    if success:
-        if p.max_speed:
-            message = (f"optimum found: speed limit {best['objective']:.3f} m/s ({best['objective'] * KMH:.1f} km/h) "
-                       f"at {design_text}, ratio {best['ratio']:.3f}")
-        else:
-            message = (f"optimum found: {p.objective_text()} {best['objective']:.4g} {p.objective_unit()} at "
-                       f"{design_text}, ratio {best['ratio']:.3f}")
-    elif p.max_speed and best["objective"] is None:
-        message = (f"infeasible: no design found comfortable even at v_min = {p.v_range[0]:g} m/s "
-                   f"(speed_limit.limit {p.comfort_limit:g} m/s^2); best point {design_text}")
-    elif failing:
-        worst = max(failing, key=lambda c: (c["value"] - c["bound"]) / max(abs(c["bound"]), 1e-12)
-                    * (1 if c["sense"] == "<=" else -1))
-        message = (f"infeasible: {worst['name']} cannot be met: {worst['value']:.4g} {worst['unit']} "
-                   f"{'>' if worst['sense'] == '<=' else '<'} {worst['bound']:g} {worst['unit']} at the best point "
-                   f"({design_text}; IPOPT {best_res['status']})")
-    else:
-        message = (f"not converged: IPOPT {best_res['status']} after {best_res['iterations']} iterations from start "
-                   f"{best_res['label']}; best point {design_text}")
-    progress(f"optimize: {message}")
-
-    bus_design = p.start_design
-    compared = [run.report_design("start (config bus)", bus_design)]
-    for name, kf, kr in comparisons:
-        compared.append(run.report_design(name, np.array([kf, kr, bus_design[2], bus_design[3]])))
-
-    scenario_list = []
-    for r in range(len(p.crossings)):
-        for j, (value, load) in enumerate(p.scenarios(r)):
-            entry = {"road": p.road_names[r], "load_case": p.load_names[load]}
-            entry["speed"] = "limit" if value is None else float(value)
-            scenario_list.append(entry)
-
-    result = {
-        "success": bool(success),
-        "status": best_res["status"],
-        "message": message,
-        "objective_name": settings.objective,
-        "objective_text": p.objective_text(),
-        "objective": best["objective"],
-        "objective_unit": p.objective_unit(),
-        "k_front": best["k_front"],
-        "k_rear": best["k_rear"],
-        "ratio": best["ratio"],
-        "c_front": best["c_front"],
-        "c_rear": best["c_rear"],
-        "constraints": best["constraints"],
-        "iterations": best_res["iterations"],
-        "iterations_all_starts": sum(r["iterations"] for r in results),
-        "seconds": None,  # set below
-        "start_won": best_res["label"],
-        "starts": [
-            {"label": res["label"], "status": res["status"], "iterations": res["iterations"], "rounds": res["rounds"],
-             "seconds": res["seconds"], "converged": res["converged"], "abandoned": res["abandoned"],
-             "feasible": rep["feasible"],
-             "objective": rep["objective"], "k_front": rep["k_front"], "k_rear": rep["k_rear"],
-             "c_front": rep["c_front"], "c_rear": rep["c_rear"]}
-            for res, rep in judged
-        ],
-        "scan": {"designs": int(scan["designs"].shape[0]), "crossings": scan["crossings"], "seconds": scan["seconds"],
-                 "best": {name: float(scan["designs"][scan["minima"][0]][i]) for i, name in enumerate(DESIGN)}
-                 if scan["minima"] else None},
-        "comparisons": compared,
-        "scenarios": scenario_list,
-        "model": cfg.model,
-        "bus": dataclasses.asdict(cfg.bus),
-        "seats": {"objective": [seat_name(x) for x in p.objective_seats],
-                  "comfort": [seat_name(x) for x in p.comfort_seats]},
-        "criterion": p.criterion.to_dict(),
-        "units": {"k": "N/m", "c": "N s/m", "objective": p.objective_unit(),
-                  "multiplier": "objective improvement per unit relaxation of the bound"},
-        "settings": _settings_dict(settings),
-    }
-    if p.max_speed:
-        result["objective_kmh"] = best.get("objective_kmh")
-        result["speed_limits"] = best.get("speed_limits")
-    result["landscape"] = run.landscape(scan, np.array([best[n] for n in DESIGN]))
-    result["histories"] = run.histories(bus_design, np.array([best[n] for n in DESIGN]), best)
-    result["seconds"] = time.perf_counter() - run.started
-    return result
-
-
-def write_optimize_outputs(result: dict, folder) -> None:
-    """Write ``result.json``, ``landscape.png`` and ``histories.png`` into ``folder``."""
-    from ..outputs import write_json
-    from ..plotting_design import plot_histories, plot_landscape
-
-    folder = Path(folder)
-    write_json(folder / "result.json", result)
-    plot_landscape(result, folder / "landscape.png")
-    plot_histories(result, folder / "histories.png")

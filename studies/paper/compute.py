@@ -550,7 +550,7 @@ def design_section(bus: Bus, sets: dict, settings: StudySettings, progress=_quie
 
 
 def table6_comparisons(pv: dict) -> tuple:
-    """The paper's Table 6 stiffness groups as :func:`busopt.optimize.run_optimize` comparisons,
+    """The paper's Table 6 stiffness groups as :func:`busopt.optimize.optimize` comparisons,
     (name, k_front, k_rear) [N/m], named ``paper low ratio 150/100 kN/m`` and so on."""
     return tuple((f"paper {g['group']} ratio {g['k_front'] / 1e3:g}/{g['k_rear'] / 1e3:g} kN/m", g["k_front"], g["k_rear"])
                  for g in pv["table6"]["groups"])
@@ -565,8 +565,7 @@ def nlp_section(bus: Bus, sets: dict, design: dict, settings: StudySettings, pro
     two must agree (the NLP may do better between grid points, or end in a local minimum);
     ``busopt limits`` — the NLP layer's defaults (static sag and suspension travel of a real bus).
     """
-    from busopt.config import RunConfig
-    from busopt.optimize import OptimizeSettings, run_optimize
+    from busopt.optimize import OptimizeSettings, optimize
 
     pv = paper_values()
     speeds = tuple(pv["speeds"]["values"])
@@ -579,9 +578,6 @@ def nlp_section(bus: Bus, sets: dict, design: dict, settings: StudySettings, pro
             b = bus_of(bus, bus.k_front, bus.k_rear)
             if model == "halfcar_damped":
                 b = b.replace(c_front=dampers[0], c_rear=dampers[1])
-            cfg = RunConfig(bus=b, seats=(0.0, bus.wheelbase), route=route, routes=(route,),
-                            model="paper" if model == "paper" else "halfcar", speeds=speeds, tail=settings.tail,
-                            options=settings.options)
             for variant in ("box", "busopt limits"):
                 options = {"objective": "comfort", "scan_points": settings.nlp_scan_points, "starts": settings.nlp_starts,
                            "max_iter": settings.nlp_max_iter}
@@ -589,7 +585,9 @@ def nlp_section(bus: Bus, sets: dict, design: dict, settings: StudySettings, pro
                     options.update(sag_bounds=None, travel_max=None, k_front_bounds=k_box, k_rear_bounds=k_box)
                 progress(f"NLP layer: {model} on parameter set {name}, {variant}")
                 opt = OptimizeSettings(**options)
-                r = run_optimize(cfg, opt, comparisons=table6_comparisons(pv))
+                r = optimize(b, (route,), speeds, opt, model="paper" if model == "paper" else "halfcar",
+                             tail=settings.tail, options=settings.options, seats=(0.0, bus.wheelbase),
+                             comparisons=table6_comparisons(pv)).to_dict()
                 entry = {
                     "set": name, "model": model, "variant": variant, "success": r["success"], "status": r["status"],
                     "message": r["message"], "k_front": r["k_front"], "k_rear": r["k_rear"],
