@@ -21,7 +21,8 @@ from .comfort import (LABEL_RULE, REAR_SEAT_CLAIM, UNITS, ComfortCriterion, comf
                       seat_verdict)
 from .comfort import metrics_along_body
 from .road import Route
-from .simulate import SolverOptions, check_seats, seat_name, simulate
+from .simulate import SolverOptions, seat_name, simulate
+from .validation import check_on_body
 
 __all__ = ["SEAT_PITCH_SOURCE", "ComfortReport", "comfort_report", "default_seat_rows", "bus_label", "rank_seats",
            "rank_overall"]
@@ -290,7 +291,7 @@ def comfort_report(
     speeds = _checked_speeds(speeds)
     configured = bool(seats)
     seats = tuple(seats) if configured else default_seat_rows(bus, pitch)
-    check_seats(bus, seats)
+    check_on_body(seats, bus.body_range)
     first, last = bus.body_range
     n_map = max(2, int(math.ceil((last - first) / map_spacing)) + 1)
     xs_map = np.linspace(first, last, n_map)

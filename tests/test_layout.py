@@ -247,14 +247,12 @@ def test_the_import_walker_sees_function_level_imports_and_cycles():
     assert _cycles(graph) == [["p.a", "p.b"]]
 
 
-@pytest.mark.xfail(strict=True, reason="issue 11: cycle busopt.comfort <-> busopt.simulate <-> busopt.plotting_comfort "
-                   "(function-level imports; the crossing engine and commands layer remove it)")
+@pytest.mark.xfail(strict=True, reason="issue 11: cycle busopt.comfort <-> busopt.simulate (SimulationResult.summary "
+                   "imports the comfort metrics at function level)")
 def test_no_import_cycles_among_busopt_modules():
     assert _cycles(_graph()) == []
 
 
-@pytest.mark.xfail(strict=True, reason="issue 11: comfort -> plotting_comfort, optimize.run -> plotting_design, "
-                   "speed_limit -> plotting_design (write_*_outputs; they move to busopt/commands/)")
 def test_computation_never_imports_presentation_or_studies():
     graph = _graph()
     offending = sorted(
@@ -319,8 +317,7 @@ LONG_MARKER = "Long because"
 MAX_FILE_LINES, MAX_FUNCTION_LINES = 500, 60
 
 
-@pytest.mark.xfail(strict=True, reason="issue 11: simulate, comfort, speed_limit, optimize/run over 500 lines "
-                   "(the crossing engine and commands layer split them)")
+@pytest.mark.xfail(strict=True, reason="issue 11: speed_limit.py is 595 lines (settings and band search in one module)")
 def test_no_busopt_file_over_500_lines():
     long = sorted(f"{name}: {len(path.read_text().splitlines())} lines" for name, path in _sources().items()
                   if len(path.read_text().splitlines()) > MAX_FILE_LINES)
@@ -338,8 +335,8 @@ def _long_functions() -> list[str]:
     return sorted(found)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 11: run_comfort, nlp.build, Problem.__init__, run_optimize, "
-                   "draw_crossing, plot_axle_loads, simulate, comfort_bands, run_speed_limit, "
+@pytest.mark.xfail(strict=True, reason="issue 11: design.optimize, nlp.build, Problem.__init__, draw_crossing, "
+                   "plot_axle_loads, seats.comfort_report, simulate, comfort_bands, speed_limits, "
                    "weighting_state_space over 60 lines without a reason")
 def test_no_busopt_function_over_60_lines_without_a_reason():
     assert _long_functions() == []
