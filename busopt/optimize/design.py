@@ -284,9 +284,9 @@ def optimize(bus: Bus, routes, speeds, settings: OptimizeSettings = OptimizeSett
     progress(f"optimize: {message}")
 
     bus_design = p.start_design
-    comparisons = [run.report_design("start (config bus)", bus_design)]
+    compared = [run.report_design("start (config bus)", bus_design)]
     for name, kf, kr in comparisons:
-        comparisons.append(run.report_design(name, np.array([kf, kr, bus_design[2], bus_design[3]])))
+        compared.append(run.report_design(name, np.array([kf, kr, bus_design[2], bus_design[3]])))
     best_design = np.array([best[n] for n in DESIGN])
     details = {
         "objective_text": p.objective_text(),
@@ -305,7 +305,7 @@ def optimize(bus: Bus, routes, speeds, settings: OptimizeSettings = OptimizeSett
         "scan": {"designs": int(scan["designs"].shape[0]), "crossings": scan["crossings"], "seconds": scan["seconds"],
                  "best": {name: float(scan["designs"][scan["minima"][0]][i]) for i, name in enumerate(DESIGN)}
                  if scan["minima"] else None},
-        "comparisons": comparisons,
+        "comparisons": compared,
         "scenarios": _scenario_list(p),
         "objective_kmh": best.get("objective_kmh"),
         "speed_limits": best.get("speed_limits"),
