@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 from busopt.bus import Bus
-from busopt.comfort import ComfortCriterion, run_comfort
-from busopt.config import RunConfig
-from busopt.optimize import LoadCase, OptimizeSettings, run_optimize, sags
+from busopt.comfort import ComfortCriterion
+from busopt.config import DEFAULT_COMPARISONS
+from busopt.optimize import LoadCase, OptimizeSettings, optimize, sags
+from busopt.seats import comfort_report
 from busopt.road import CosineSection, Route
 from busopt.simulate import SolverOptions, simulate
 from busopt.speed_limit import SpeedLimitSettings
@@ -25,9 +26,10 @@ SEATS = (-2.7, 3.0, 9.3)
 G = 9.81  # the project's gravity (README; tests/test_loads.py checks the constant itself)
 
 
-def _cfg(speeds=(6.0,), limit=0.5, bus=CITY):
-    return RunConfig(bus=bus, seats=SEATS, route=SECTION, routes=(SECTION,), speeds=speeds, tail=5.0, options=OPTIONS,
-                     criterion=ComfortCriterion("peak", limit))
+def run_optimize(settings, limit=0.5, bus=CITY, speeds=(6.0,)) -> dict:
+    """The ``result.json`` content of :func:`optimize` on the city bus over the section."""
+    return optimize(bus, (SECTION,), speeds, settings, seats=SEATS, tail=5.0, options=OPTIONS,
+                    criterion=ComfortCriterion("peak", limit), comparisons=DEFAULT_COMPARISONS).to_dict()
 
 
 def _fresh_peak(bus, result, speed, seat):
@@ -38,7 +40,7 @@ def _fresh_peak(bus, result, speed, seat):
 
 def test_an_optimiser_stopped_by_max_iter_does_not_report_success():
     """Kills: ``success`` reported without convergence (IPOPT Maximum_Iterations_Exceeded)."""
-    result = run_optimize(_cfg(), OptimizeSettings(scan_points=5, starts=1, max_iter=2))
+    result = run_optimize(OptimizeSettings(scan_points=5, starts=1, max_iter=2))
     assert result["success"] is False
     assert result["status"] == "Maximum_Iterations_Exceeded"
     assert result["message"].startswith("not converged: IPOPT Maximum_Iterations_Exceeded after 2 iterations")
@@ -49,7 +51,7 @@ def test_max_speed_limit_with_no_comfortable_design_is_infeasible():
     """Kills: the max-speed-limit infeasible branch reporting success or a made-up limit."""
     settings = OptimizeSettings(objective="max-speed-limit", scan_points=3, starts=1,
                                 speed_limit=SpeedLimitSettings(v_min=1.0, v_max=6.0, scan_step=0.5))
-    result = run_optimize(_cfg(limit=1e-3), settings)
+    result = run_optimize(settings, limit=1e-3)
     assert result["success"] is False
     assert result["objective"] is None
     assert result["message"].startswith("infeasible: no design found comfortable even at v_min = 1 m/s")
@@ -63,7 +65,7 @@ def test_every_load_case_is_simulated_in_the_design_scenarios():
     bus and of the laden bus at that design.  At the config's own springs the laden bus is worse
     (1.54 against 1.35 m/s^2), so ignoring the load case changes that comparison's objective."""
     laden = LoadCase("laden", (("mass", 17_000.0), ("pitch_inertia", 210_000.0)))
-    result = run_optimize(_cfg(), OptimizeSettings(scan_points=5, starts=1, load_cases=(laden,)))
+    result = run_optimize(OptimizeSettings(scan_points=5, starts=1, load_cases=(laden,)))
     assert result["success"], result["message"]
     # at the optimum the two scenarios tie (minimax); at the comparison designs they do not
     matters = 0
@@ -95,8 +97,8 @@ def test_seat_map_at_the_body_ends_equals_the_seat_rows_there():
     """Kills: the seat map's interpolation weight x/L off by 0.3 % (the map is a vectorised
     re-computation of the seat metrics; at a seat row it must give that row's numbers)."""
     first, last = CITY.body_range
-    report = run_comfort(CITY, SECTION, [7.0], (first, last), "halfcar", 5.0, OPTIONS,
-                         ComfortCriterion("weighted_rms", 0.315))
+    report = comfort_report(CITY, SECTION, [7.0], seats=(first, last), tail=5.0, options=OPTIONS,
+                            criterion=ComfortCriterion("weighted_rms", 0.315)).to_dict()
     xs = report["seat_map"]["x_seat"]
     assert xs[0] == first and xs[-1] == last
     (run,), (curve,) = report["runs"], report["seat_map"]["by_speed"]
