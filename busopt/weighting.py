@@ -164,7 +164,7 @@ class WeightingParameters:
 #:
 #: Values: ISO 8041-1 Table 3 (the parameters of ISO 2631-1 Annex A), checked against the
 #: reproduction of that table as Table 3.1 "(source: ISO 8041)" of the Larson Davis HVM200
-#: Reference Manual; the DESIGN.md "CasADi notes" give the same Wk row.
+#: Reference Manual.
 WEIGHTINGS: Mapping[str, WeightingParameters] = MappingProxyType(
     {
         "Wk": WeightingParameters(
