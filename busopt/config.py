@@ -23,7 +23,7 @@ from .road import Bump, CosineSection, Hump, Profile, Route, Table
 from .simulate import SolverOptions
 from .validation import check_keys, check_on_body, number
 from .validity import check_speed
-from .speed_limit import SpeedLimitSettings
+from .speed_limit_settings import SpeedLimitSettings
 
 __all__ = ["ConfigError", "RunConfig", "load_config", "parse_route", "parse_override", "apply_overrides",
            "DEFAULT_ROAD", "DEFAULT_COMPARISONS", "PAPER_REAR_SEAT_CLAIM",

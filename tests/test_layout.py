@@ -317,7 +317,6 @@ LONG_MARKER = "Long because"
 MAX_FILE_LINES, MAX_FUNCTION_LINES = 500, 60
 
 
-@pytest.mark.xfail(strict=True, reason="issue 11: speed_limit.py is 595 lines (settings and band search in one module)")
 def test_no_busopt_file_over_500_lines():
     long = sorted(f"{name}: {len(path.read_text().splitlines())} lines" for name, path in _sources().items()
                   if len(path.read_text().splitlines()) > MAX_FILE_LINES)

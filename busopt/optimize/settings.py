@@ -11,7 +11,7 @@ import tempfile
 from dataclasses import dataclass, field
 
 from ..bus import Bus, ParameterError
-from ..speed_limit import SpeedLimitSettings
+from ..speed_limit_settings import SpeedLimitSettings
 from ..validation import check_keys, number, pair, seat_list, whole
 from ..validity import check_speed
 
