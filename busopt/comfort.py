@@ -52,18 +52,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .bus import PRESETS, Bus, ParameterError
+from .bus import ParameterError
 from .crossing import crossing_comfort_function  # noqa: F401  (the engine's, importable from here as before)
 from .models.common import seat_mix
-from .road import Route
-from .simulate import (
-    SimulationResult,
-    hermite_peak,
-    seat_integrals,
-    seat_name,
-    simulate,
-)
-from .validation import check_keys, check_on_body, choice, number
+from .crossing import seat_integrals
+from .peaks import hermite_peak
+from .validation import check_keys, choice, number
 from .weighting import weighting_response
 
 __all__ = [
@@ -307,7 +301,7 @@ def _finite(value):
     return value if math.isfinite(value) else None
 
 
-def comfort_metrics(result: SimulationResult, point, window: str = "all", criterion: ComfortCriterion | None = None,
+def comfort_metrics(result, point, window: str = "all", criterion: ComfortCriterion | None = None,
                     *, peak_acceleration: float | None = None) -> dict:
     """The comfort metrics of one body point over one window of a crossing.
 
@@ -336,7 +330,7 @@ def comfort_metrics(result: SimulationResult, point, window: str = "all", criter
     return {k: out[k] for k in METRIC_KEYS}
 
 
-def comfort_metrics_by_window(result: SimulationResult, point, windows=None, criterion: ComfortCriterion | None = None,
+def comfort_metrics_by_window(result, point, windows=None, criterion: ComfortCriterion | None = None,
                               *, peak_acceleration: float | None = None) -> dict:
     """:func:`comfort_metrics` for several windows at once (the running r.m.s. is computed once).
 
@@ -382,7 +376,7 @@ def comfort_metrics_by_window(result: SimulationResult, point, windows=None, cri
 # -- metrics along the body ------------------------------------------------------------------------------------
 
 
-def metrics_along_body(result: SimulationResult, xs, window: str = "all") -> dict:
+def metrics_along_body(result, xs, window: str = "all") -> dict:
     """Every metric of :func:`comfort_metrics` that is a number, at many body positions at once.
 
     Parameters

@@ -247,8 +247,6 @@ def test_the_import_walker_sees_function_level_imports_and_cycles():
     assert _cycles(graph) == [["p.a", "p.b"]]
 
 
-@pytest.mark.xfail(strict=True, reason="issue 11: cycle busopt.comfort <-> busopt.simulate (SimulationResult.summary "
-                   "imports the comfort metrics at function level)")
 def test_no_import_cycles_among_busopt_modules():
     assert _cycles(_graph()) == []
 
