@@ -406,11 +406,6 @@ class SpeedLimitResult:
         }
 
 
-def criterion_in_force(settings: SpeedLimitSettings, base: ComfortCriterion) -> ComfortCriterion:
-    """``settings``' metric and limit where given, else those of ``base`` (the run's ``[comfort]``)."""
-    return ComfortCriterion(settings.metric or base.metric, settings.limit if settings.limit is not None else base.limit)
-
-
 def speed_limits(bus, routes, settings: SpeedLimitSettings = SpeedLimitSettings(), *, model: str = "halfcar",
                  tail: float = 20.0, options: SolverOptions = SolverOptions(),
                  criterion: ComfortCriterion = ComfortCriterion(), seats=None, progress=None) -> SpeedLimitResult:
@@ -455,7 +450,7 @@ def speed_limits(bus, routes, settings: SpeedLimitSettings = SpeedLimitSettings(
     elif seats is None:
         seats = bus.default_seats()
     seats = _criterion_seats(bus, seats)
-    criterion = criterion_in_force(settings, criterion)
+    criterion = settings.criterion(criterion)
     started = time.perf_counter()
     buses = [np.asarray(parameter_vector(bus, model), float)]
     roads, failures, evaluations = [], [], 0

@@ -117,13 +117,12 @@ class SpeedLimitSettings:
         check_keys("speed_limit", table, {f.name for f in dataclasses.fields(cls)})
         return cls(**table)
 
-    def criterion(self, cfg) -> ComfortCriterion:
-        """The criterion in force: this section's metric and limit, else the config's ``[comfort]``."""
-        base = getattr(cfg, "criterion", None) or ComfortCriterion()
+    def criterion(self, base: ComfortCriterion = ComfortCriterion()) -> ComfortCriterion:
+        """The criterion in force: this section's metric and limit where given, else ``base``'s
+        (the run's ``[comfort]``)."""
         return ComfortCriterion(self.metric or base.metric, self.limit if self.limit is not None else base.limit)
 
     @property
     def scan_speeds(self) -> np.ndarray:
         """The scan grid [m/s], both ends included, step at most ``scan_step``."""
-        n = max(2, math.ceil((self.v_max - self.v_min) / self.scan_step - 1e-9) + 1)
-        return np.linspace(self.v_min, self.v_max, n)
+        return np.linspace(self.v_min, self.v_max, scan_size(self))

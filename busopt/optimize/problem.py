@@ -80,7 +80,7 @@ class Problem:
         seats = cfg.seat_positions
         self.max_speed = settings.objective == "max-speed-limit"
         sl = settings.speed_limit
-        self.criterion = sl.criterion(cfg) if self.max_speed else cfg.criterion
+        self.criterion = sl.criterion(cfg.criterion) if self.max_speed else cfg.criterion
         self.metric = self.criterion.metric
         # The objective's own metric: the peak at one seat, or the criterion's at the worst seat.
         self.objective_metric = self.metric if settings.objective == "comfort" else "peak"
