@@ -109,17 +109,19 @@ def exact_weighted(bus: Bus, v: float, grid_taus: list, n_fine: int) -> dict:
         fine["t"].append(seg["t0"] + np.linspace(0.0, seg["t1"] - seg["t0"], n_fine))
         w_prev = Zf[-1, n:]
     return {"samples": {k: np.concatenate(v) for k, v in at_samples.items()}, "fine": fine,
-            "duration": base["_segments"][-1]["t1"]}
+            "duration": base["_segments"][-1]["t1"], "exposure": (PERIODS * S + bus.wheelbase) / v}
 
 
-def exact_metrics(fine: dict, duration: float, w: float) -> dict:
-    """a_w, VDV, MTVV of the point (1 - w) front + w rear from the fine exact grid."""
+def exact_metrics(fine: dict, exposure: float, w: float) -> dict:
+    """a_w (over the exposure [s], until the rear wheel leaves the section: the phases before the
+    tail), VDV, MTVV of the point (1 - w) front + w rear from the fine exact grid."""
     i2 = i4 = 0.0
     ts, cums = [], []
     offset = 0.0
     for t, f, r in zip(fine["t"], fine["front"], fine["rear"]):
         aw = (1 - w) * f + w * r
-        i2 += simpson(aw**2, x=t)
+        if t[-1] <= exposure + 1e-12:
+            i2 += simpson(aw**2, x=t)
         i4 += simpson(aw**4, x=t)
         cum = offset + cumulative_simpson(aw**2, x=t, initial=0.0)
         offset = cum[-1]
@@ -127,7 +129,7 @@ def exact_metrics(fine: dict, duration: float, w: float) -> dict:
         cums.append(cum)
     t, cum = np.concatenate(ts), np.concatenate(cums)
     back = np.interp(t - 1.0, t, cum, left=0.0)
-    return {"weighted_rms": math.sqrt(i2 / duration), "vdv": i4**0.25, "mtvv": math.sqrt(np.max(cum - back))}
+    return {"weighted_rms": math.sqrt(i2 / exposure), "vdv": i4**0.25, "mtvv": math.sqrt(np.max(cum - back))}
 
 
 # -- post-hoc digital filtering -----------------------------------------------------------------------
@@ -152,9 +154,10 @@ def digital_metrics(res, points: dict, refine: int) -> dict:
         aw = signal.sosfilt(sos, hermite_interpolate(res.t, a, j, tu))
         cum = np.concatenate([[0.0], np.cumsum(0.5 * (aw[1:] ** 2 + aw[:-1] ** 2) * dt)])
         running = cum - np.interp(tu - 1.0, tu, cum, left=0.0)  # exactly 1 s back, linear between samples
+        exposure = (PERIODS * S + res.wheelbase) / (res.x[-1] - res.x[0]) * res.t[-1]  # until the rear wheel is off
         out[name] = {
             "aw_at_samples": np.interp(res.t, tu, aw),
-            "weighted_rms": math.sqrt(cum[-1] / res.t[-1]),
+            "weighted_rms": math.sqrt(np.interp(exposure, tu, cum) / exposure),
             "vdv": np.trapezoid(aw**4, dx=dt) ** 0.25,
             "mtvv": math.sqrt(float(np.max(running))),
         }
@@ -198,7 +201,7 @@ def run_case(name: str, bus: Bus, v: float, repeats, budget: float, blocks: int,
     res = weighted()
     taus = [res.t[res.phase_index == k] - res.t[res.phase_index == k][0] for k in range(res.phase_index.max() + 1)]
     exact = exact_weighted(bus, v, taus, n_fine)
-    ref = {n: exact_metrics(exact["fine"], exact["duration"], w) for n, w in points.items()}
+    ref = {n: exact_metrics(exact["fine"], exact["exposure"], w) for n, w in points.items()}
     ex_aw = {n: (1 - w) * exact["samples"]["front"] + w * exact["samples"]["rear"] for n, w in points.items()}
     errors = {}
     model = weighted_metrics()[1]

@@ -28,7 +28,7 @@ from .models import get_model
 from .models.common import parameter_names, seat_mix
 from .peaks import hermite_peak
 from .comfort import running_rms
-from .phases import crossing_inputs, plan_phases
+from .phases import crossing_inputs, exposure_phases, plan_phases
 from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, stacked_crossing_function, step_key
 
 __all__ = [
@@ -192,14 +192,14 @@ def _stacked_batch(model: str, structure: tuple, key: tuple, size: int, rows: tu
 
 
 @functools.lru_cache(maxsize=64)
-def _new_comfort_batch(model: str, structure: tuple, key: tuple, seats: tuple, n: int):
-    fn = crossing_comfort_function(model, structure, key, seats)
+def _new_comfort_batch(model: str, structure: tuple, key: tuple, seats: tuple, exposure: int, n: int):
+    fn = crossing_comfort_function(model, structure, key, seats, exposure)
     return fn if n == 1 else fn.map(n, "thread", min(THREADS, n))
 
 
-def _comfort_batch(model: str, structure: tuple, key: tuple, seats: tuple, n: int):
+def _comfort_batch(model: str, structure: tuple, key: tuple, seats: tuple, exposure: int, n: int):
     with BUILD_LOCK:
-        return _new_comfort_batch(model, structure, key, seats, n)
+        return _new_comfort_batch(model, structure, key, seats, exposure, n)
 
 
 #: The rows of the weighted crossing a shock metric reads (Wk-weighted acceleration and its rate at
@@ -244,6 +244,8 @@ class Crossing:
         self.wheelbase = float(wheelbase)
         self.phases = plan_phases(route, wheelbase, tail, options)
         self.structure, self.road = crossing_inputs(self.phases)
+        #: Phases over which the r.m.s. comfort values are taken (:func:`busopt.crossing.seat_comfort`).
+        self.exposure_phases = exposure_phases(self.phases)
         self.function = crossing_function(model, self.structure, options.integrator_key)
         #: Row of every output of :meth:`evaluate`: the engine's and the model's own (halfcar4's wheels).
         self.rows = {**OUTPUT_ROW, **model_output_row(model)}
@@ -330,7 +332,8 @@ class Crossing:
             return self.shock(buses, speeds, seats, metric)
         out = np.empty((len(seats), speeds.size))
         chunk = chunk_size(speeds.size)
-        fn = _comfort_batch(self.model, self.structure, self.options.weighted_integrator_key, tuple(seats), chunk)
+        fn = _comfort_batch(self.model, self.structure, self.options.weighted_integrator_key, tuple(seats),
+                            self.exposure_phases, chunk)
         index = {"weighted_rms": 0, "vdv": 1}[metric]
         order = thread_order(chunk)
         for i, j, B, V in padded_chunks(buses, speeds, chunk):

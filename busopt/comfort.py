@@ -11,8 +11,13 @@ axle points are ODE states of the same CVODES phases as the bus, and the running
 ``int a^2``, ``int a_w^2``, ``int a_w^4``, ``int a_wf^2`` of every body point follow exactly from 14
 axle integrals integrated with them. So every metric below is computed from exact quantities,
 not from a digital filter of samples, and is differentiable through the integrator
-(:func:`crossing_comfort_function`). Over a window of duration T (the whole crossing, or the
-samples of one road condition):
+(:func:`crossing_comfort_function`). Over a window (the whole crossing, or the samples of one
+road condition); the r.m.s. values average over its duration T, which for the whole crossing is
+the *exposure*: from the start of the road until the rear wheel leaves its last feature,
+``T = (road length + L) / v``, the flat ``tail`` left out, so that they do not depend on how long
+a tail the run adds (a whole-run average would be diluted by it: over one hump, tails of 1 / 5 /
+20 / 100 m gave a_w speed limits of 11.8 / 12.2 / 17.0 / 28.6 km/h). The maxima (peak, MTVV) and
+the doses (VDV, MSDV) count the whole window, the decay on the tail included:
 
 ==================  ===========================================  =====================================
 key                 definition                                   source
@@ -171,15 +176,21 @@ def _window_total(series: np.ndarray, runs: list[slice]) -> np.ndarray:
     return sum(series[..., r.stop - 1] - series[..., r.start] for r in runs)
 
 
-def _metric_arrays(t, runs, acc, jerk, aw, daw, i_a2, i_aw2, i_aw4, i_awf2, running=None) -> dict:
+def _exposure(t, runs) -> float:
+    """Duration [s] of the runs."""
+    return sum(float(t[r.stop - 1] - t[r.start]) for r in runs)
+
+
+def _metric_arrays(t, runs, exposure, acc, jerk, aw, daw, i_a2, i_aw2, i_aw4, i_awf2, running=None) -> dict:
     """Every metric of the window ``runs`` for series with leading axes (vectorised over points).
 
+    ``exposure``: the runs the r.m.s. values average over (``SimulationResult.exposure_runs``);
     ``running``: the (g, dg) of :func:`running_rms` if already computed (it does not depend on
     the window).
     """
-    duration = sum(float(t[r.stop - 1] - t[r.start]) for r in runs)
-    rms = np.sqrt(np.maximum(_window_total(i_a2, runs), 0.0) / duration)
-    aw_rms = np.sqrt(np.maximum(_window_total(i_aw2, runs), 0.0) / duration)
+    duration = _exposure(t, exposure)
+    rms = np.sqrt(np.maximum(_window_total(i_a2, exposure), 0.0) / duration)
+    aw_rms = np.sqrt(np.maximum(_window_total(i_aw2, exposure), 0.0) / duration)
     vdv = np.maximum(_window_total(i_aw4, runs), 0.0) ** 0.25
     msdv = np.sqrt(np.maximum(_window_total(i_awf2, runs), 0.0))
     peak = hermite_peak(t, acc, jerk, runs)
@@ -272,14 +283,14 @@ def comfort_metrics_by_window(result, point, windows=None, criterion: ComfortCri
         entry = dict.fromkeys(METRIC_KEYS)
         entry["iso_notes"] = []
         entry["peak_acceleration"] = float(peak)
-        entry["duration"] = sum(float(result.t[r.stop - 1] - result.t[r.start]) for r in runs)
+        entry["duration"] = _exposure(result.t, result.exposure_runs(window))
         if running is None:
             if criterion.metric == "peak":
                 entry["meets_limit"] = criterion.meets(peak)
             out[window] = entry
             continue
         m = _metric_arrays(
-            result.t, runs, series.acceleration, series.jerk, series.weighted_acceleration, series.weighted_jerk,
+            result.t, runs, result.exposure_runs(window), series.acceleration, series.jerk, series.weighted_acceleration, series.weighted_jerk,
             series.a2_integral, series.aw2_integral, series.aw4_integral, series.awf2_integral, running,
         )
         m = {k: (v if k == "duration" else _finite(v)) for k, v in m.items()}
@@ -318,7 +329,7 @@ def metrics_along_body(result, xs, window: str = "all") -> dict:
     mix = lambda a, b: seat_mix(a, b, w)  # noqa: E731
     g = seat_integrals(result.integrals, w)
     m = _metric_arrays(
-        result.t, result.window_runs(window),
+        result.t, result.window_runs(window), result.exposure_runs(window),
         mix(front.acceleration, rear.acceleration), mix(front.jerk, rear.jerk),
         mix(front.weighted_acceleration, rear.weighted_acceleration),
         mix(front.weighted_jerk, rear.weighted_jerk),

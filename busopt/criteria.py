@@ -9,12 +9,14 @@ metric             what                                            unit         
 ``peak_weighted``  max |a_w|, Wk-weighted                          m/s^2        hump design (0.5 g)
 ``mtvv``           max 1 s running r.m.s. of a_w (6.3.1)           m/s^2        single shocks
 ``vdv``            (passes int a_w^4 dt)^(1/4) (6.3.2)             m/s^1.75     shocks, daily doses
-``weighted_rms``   a_w of the whole crossing (6.1)                 m/s^2        long roads only
+``weighted_rms``   a_w over the exposure (6.1)                     m/s^2        long roads
 =================  ==============================================  ===========  ======================
 
-``weighted_rms`` is an r.m.s. over the whole crossing, so over one hump it is diluted by the flat
-road that follows (``run.tail``); the other four do not depend on the tail once the motion has died
-out there. A limit is a number in the metric's unit, ``"N g"`` (N times :data:`G`) for the
+``weighted_rms`` averages over the *exposure*, from the start of the road until the rear wheel
+leaves its last feature (``T = (road length + L) / v``, the flat ``run.tail`` left out), so it does
+not depend on the tail; over a single hump it still says little (ISO 2631-1 6.3.3 asks for MTVV or
+VDV when the crest factor is high). The other four count the tail and do not depend on it once the
+motion has died out there. A limit is a number in the metric's unit, ``"N g"`` (N times :data:`G`) for the
 acceleration metrics, or the name of an ISO 2631-1 Annex C.2.3 band (its upper end, :data:`NAMED_LIMITS`)
 for the Wk-weighted acceleration metrics.
 """

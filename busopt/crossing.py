@@ -47,6 +47,7 @@ __all__ = [
     "phase_model",
     "weighted_crossing_function",
     "crossing_comfort_function",
+    "seat_comfort",
     "seat_integrals",
     "evaluate",
 ]
@@ -409,17 +410,48 @@ def seat_integrals(integrals, w) -> dict:
     }
 
 
-@functools.lru_cache(maxsize=None)
-def crossing_comfort_function(model_name: str, structure: tuple, integrator_key: tuple, seats: tuple) -> ca.Function:
-    """Whole-crossing comfort metrics of given seats as a differentiable CasADi function.
+def seat_comfort(I, road, speed, L, seats, structure: tuple, exposure_phases: int) -> dict:  # noqa: E741
+    """The comfort metrics of seats from a weighted crossing's integrals (CasADi expressions).
 
-    ``(bus, v, road) -> (weighted_rms, vdv, rms, msdv)``, each ``len(seats) x 1``, with the
-    inputs of :func:`weighted_crossing_function` (``structure`` and ``road`` from
-    :func:`busopt.phases.crossing_inputs`; ``integrator_key`` from
-    ``SolverOptions.weighted_integrator_key``). The crossing lasts
-    ``T = (x_end - x_start) / v``; a_w = sqrt(int a_w^2 / T), VDV = (int a_w^4)^(1/4). Derivatives
-    with respect to the bus, the speed and the road come from CVODES forward sensitivities
-    (checked against central differences in ``tests/test_comfort_derivatives.py``).
+    ``I`` and ``road`` are those of :func:`weighted_crossing_function`, ``L`` the wheelbase [m],
+    ``seats`` positions [m behind the front axle]. The r.m.s. values are over the *exposure*, the
+    first ``exposure_phases`` phases (:func:`busopt.phases.exposure_phases`: from the start of the
+    road until the rear wheel leaves its last feature, ``T = (road length + L) / v``), so that they
+    do not depend on ``run.tail``: a_w = sqrt(int_0^T a_w^2 / T). The doses count the whole
+    crossing, the decay on the tail included: VDV = (int a_w^4)^(1/4), MSDV = (int a_wf^2)^(1/2).
+
+    Returns
+    -------
+    dict
+        ``weighted_rms``, ``vdv``, ``rms``, ``msdv``: a list of one expression per seat.
+    """
+    # Each phase's samples include both its ends, so the exposure ends at its last phase's last sample.
+    exposed = sum(n for _, _, n in structure[:exposure_phases]) - 1
+    end = {name: I[k, -1] for k, name in enumerate(INTEGRAL_NAMES)}
+    exposure = {name: I[k, exposed] for k, name in enumerate(INTEGRAL_NAMES)}
+    x1 = sum(4 + f.n_params + r.n_params for f, r, _ in structure[: exposure_phases - 1]) + 1
+    duration = (road[x1] - road[0]) / speed
+    out = {"weighted_rms": [], "vdv": [], "rms": [], "msdv": []}
+    for x_seat in seats:
+        g, g_exposure = seat_integrals(end, x_seat / L), seat_integrals(exposure, x_seat / L)
+        out["weighted_rms"].append(ca.sqrt(g_exposure["aw2"] / duration))
+        out["vdv"].append(g["aw4"] ** 0.25)
+        out["rms"].append(ca.sqrt(g_exposure["a2"] / duration))
+        out["msdv"].append(ca.sqrt(g["awf2"]))
+    return out
+
+
+@functools.lru_cache(maxsize=None)
+def crossing_comfort_function(model_name: str, structure: tuple, integrator_key: tuple, seats: tuple,
+                              exposure_phases: int) -> ca.Function:
+    """Comfort metrics of given seats over a crossing as a differentiable CasADi function.
+
+    ``(bus, v, road) -> (weighted_rms, vdv, rms, msdv)``, each ``len(seats) x 1`` (definitions in
+    :func:`seat_comfort`), with the inputs of :func:`weighted_crossing_function` (``structure``
+    and ``road`` from :func:`busopt.phases.crossing_inputs`; ``integrator_key`` from
+    ``SolverOptions.weighted_integrator_key``). Derivatives with respect to the bus, the speed and
+    the road come from CVODES forward sensitivities (checked against central differences in
+    ``tests/test_comfort_derivatives.py``).
     """
     crossing = weighted_crossing_function(model_name, structure, integrator_key)
     model = get_model(model_name)
@@ -427,20 +459,10 @@ def crossing_comfort_function(model_name: str, structure: tuple, integrator_key:
     speed = ca.MX.sym("v")
     road = ca.MX.sym("road", crossing.size1_in(2))
     _, I = crossing(bus, speed, road)  # noqa: E741
-    end = {name: I[k, -1] for k, name in enumerate(INTEGRAL_NAMES)}
-    last = sum(4 + f.n_params + r.n_params for f, r, _ in structure[:-1])
-    duration = (road[last + 1] - road[0]) / speed
-    L = wheelbase(unpack(model, bus))
-    cols = {"aw": [], "vdv": [], "rms": [], "msdv": []}
-    for x_seat in seats:
-        g = seat_integrals(end, x_seat / L)
-        cols["aw"].append(ca.sqrt(g["aw2"] / duration))
-        cols["vdv"].append(g["aw4"] ** 0.25)
-        cols["rms"].append(ca.sqrt(g["a2"] / duration))
-        cols["msdv"].append(ca.sqrt(g["awf2"]))
-    outs = [ca.vertcat(*cols[k]) for k in ("aw", "vdv", "rms", "msdv")]
-    return ca.Function("crossing_comfort", [bus, speed, road], outs, ["bus", "v", "road"],
-                       ["weighted_rms", "vdv", "rms", "msdv"])
+    names = ("weighted_rms", "vdv", "rms", "msdv")
+    metrics = seat_comfort(I, road, speed, wheelbase(unpack(model, bus)), seats, structure, exposure_phases)
+    return ca.Function("crossing_comfort", [bus, speed, road], [ca.vertcat(*metrics[k]) for k in names],
+                       ["bus", "v", "road"], list(names))
 
 
 def evaluate(fn: ca.Function, *args) -> list[np.ndarray]:

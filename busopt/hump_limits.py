@@ -10,9 +10,8 @@ practice of a 0.5 g peak vertical acceleration at the seats (:data:`HUMP_DESIGN_
 CRR's sinusoidal humps: a V85 of 30 km/h at 0.5 g), the ISO 2631-1 shock measure MTVV at the upper
 end of "a little uncomfortable", 0.63 m/s^2 (:data:`HUMP_MTVV`), and the config's ``[comfort]``
 criterion (by default the paper's peak |a| <= 0.5 m/s^2: strict, over any hump it leaves only
-walking pace). ``peak``, ``peak_weighted``, ``mtvv`` and ``vdv`` do not depend on the flat ``tail``
-after the hump; ``weighted_rms`` is a whole-crossing r.m.s., diluted by the tail, so its limit
-depends on ``run.tail`` (say so when you quote one).
+walking pace). No criterion depends on the flat ``tail`` after the hump (``weighted_rms`` averages
+over the exposure, until the rear wheel has left the hump: :mod:`busopt.criteria`).
 """
 
 from __future__ import annotations
@@ -198,7 +197,8 @@ def hump_speed_limits(buses, criteria, names=None, *, settings: SpeedLimitSettin
         Default ``halfcar4`` (wheel lift-off): the records then carry the least tyre load at their
         recommended speed.
     tail : float
-        Flat road after each hump [m] (matters for ``weighted_rms`` only).
+        Flat road after each hump [m] (for the decay of the motion; no criterion depends on it
+        once that has died out).
     options : SolverOptions
     seats : dict of str -> tuple of float, optional
         Seats per bus name [m behind the front axle]; default each bus's :meth:`Bus.default_seats`.

@@ -32,6 +32,7 @@ __all__ = [
     "plan_phases",
     "check_crossing_size",
     "crossing_inputs",
+    "exposure_phases",
     "sample_grid",
     "MAX_SAMPLES_PER_CROSSING",
 ]
@@ -220,6 +221,13 @@ def _phase_tail_vector(phase: Phase) -> list[float]:
 
 def _shape(seg: Segment | None):
     return FLAT if seg is None else seg.shape
+
+
+def exposure_phases(phases: list[Phase]) -> int:
+    """How many phases make up the exposure: every phase but the flat ``tail``, from the start of
+    the road until the rear wheel has left the last feature (the r.m.s. comfort values are
+    averaged over it, so that they do not depend on ``run.tail``)."""
+    return sum(1 for p in phases if p.label != "tail")
 
 
 def crossing_inputs(phases: list[Phase]) -> tuple[tuple, np.ndarray]:

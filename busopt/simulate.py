@@ -23,15 +23,8 @@ import numpy as np
 
 from .bus import Bus, ParameterError
 from .crossing import (  # noqa: F401  (the engine's names, importable from here as before)
-    INTEGRAL_NAMES,
-    N_FILTER_STATES,
-    OUTPUT_ROW,
-    WEIGHTED_OUTPUT_ROW,
-    crossing_function,
-    evaluate,
-    model_output_row,
-    seat_integrals,
-    weighted_crossing_function,
+    INTEGRAL_NAMES, N_FILTER_STATES, OUTPUT_ROW, WEIGHTED_OUTPUT_ROW, crossing_function, evaluate,
+    model_output_row, seat_integrals, weighted_crossing_function,
 )
 from .models import check_dampers, get_model, parameter_vector
 from .models.common import seat_mix
@@ -197,6 +190,12 @@ class SimulationResult:
         if not mask.any():
             raise ParameterError(f"unknown window {window!r}; this crossing has {', '.join(self.windows)}")
         return self._runs(mask)
+
+    def exposure_runs(self, window: str = "all") -> list[slice]:
+        """The runs a window's r.m.s. values average over: for ``all`` every phase but the flat
+        ``tail`` (:func:`busopt.crossing.seat_comfort`), else the window's own."""
+        tail = self.phase == "tail"
+        return self._runs(~tail) if window == "all" and not tail.all() else self.window_runs(window)
 
     def point_at(self, x_seat: float) -> PointSeries:
         """The motion of any body point ``x_seat`` [m behind the front axle], from the axle points.

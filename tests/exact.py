@@ -784,6 +784,8 @@ class ExactRoute:
             if c - merged[-1] > 1e-9:
                 merged.append(c)
         self.duration = (x_end - x_start) / self.v
+        #: Until the rear wheel leaves the last feature [s] (what the r.m.s. values average over).
+        self.exposure = (self.road[-1][1] + L - x_start) / self.v
         S = np.zeros(self.nS)
         self.pieces = []
         for x0, x1 in zip(merged, merged[1:]):
@@ -1017,14 +1019,19 @@ class ExactRoute:
                     best = (float(cand[0]), float(cand[1]))
         return best[0]
 
-    def integrals(self, point, h=0.02, order=12):
-        """Whole-crossing int a^2, int a_w^2, int a_w^4, int a_wf^2 of a point (Gauss-Legendre)."""
+    def integrals(self, point, h=0.02, order=12, until=None):
+        """int a^2, int a_w^2, int a_w^4, int a_wf^2 of a point (Gauss-Legendre) from the start of
+        the crossing until ``until`` [s] (default its end)."""
         xg, wg = np.polynomial.legendre.leggauss(order)
         names = [f"{point}_acceleration", f"{point}_weighted", f"{point}_sickness"]
         tot = dict(a2=0.0, aw2=0.0, aw4=0.0, awf2=0.0)
+        until = self.duration if until is None else until
         for pc in self.pieces:
-            n = max(1, int(math.ceil((pc["t1"] - pc["t0"]) / h)))
-            edges = np.linspace(pc["t0"], pc["t1"], n + 1)
+            t1 = min(pc["t1"], until)
+            if t1 <= pc["t0"]:
+                continue
+            n = max(1, int(math.ceil((t1 - pc["t0"]) / h)))
+            edges = np.linspace(pc["t0"], t1, n + 1)
             half = 0.5 * (edges[1] - edges[0])
             t = (edges[:-1, None] + half * (xg[None, :] + 1)).ravel()
             wts = np.tile(half * wg, n)

@@ -182,8 +182,11 @@ def test_in_model_filter_matches_digital_filter_on_a_crossing(bus, speed):
         reference = np.interp(res.t[inside], tu, aw_digital)
         scale = np.abs(reference).max()
         assert np.abs(aw_model[inside] - reference).max() < 1e-6 * scale, name
-        # and the weighted r.m.s. of the whole crossing from the in-model integral
-        rms_digital = math.sqrt(np.trapezoid(aw_digital**2, tu) / res.t[-1])
+        # and the weighted r.m.s. of the crossing (over its exposure, until the rear wheel leaves
+        # the section) from the in-model integral
+        exposure = (SECTION.end - SECTION.start + bus.wheelbase) / speed
+        on = tu <= exposure
+        rms_digital = math.sqrt(np.trapezoid(aw_digital[on] ** 2, tu[on]) / exposure)
         assert comfort_metrics(res, name)["weighted_rms"] == pytest.approx(rms_digital, rel=2e-6), name
 
 
@@ -373,14 +376,17 @@ def test_seat_map_curve_passes_through_the_rows(report):
 
 def test_rear_seat_verdict_is_stated_per_speed(report):
     verdict = report["rear_seats"]
-    assert sorted(verdict["holds_at"] + verdict["fails_at"] + verdict["unclear_at"]) == [5.0, 9.0]
+    # a_w over the exposure (until the rear wheel leaves the section), rear third / front third:
+    # 1.025 at 5 m/s (within the 5 % that makes a difference), 1.19 at 9 m/s (measured)
+    assert (verdict["holds_at"], verdict["unclear_at"], verdict["fails_at"]) == ([9.0], [5.0], [])
     # the library names no source for the advice; the CLI names the paper's (tests/test_layout.py)
-    assert verdict["statement"].startswith("city-bus-12m on cosine-section: the advice 'avoid the rear seats' holds")
+    assert verdict["statement"].startswith("city-bus-12m on cosine-section: the advice 'avoid the rear seats'")
     for entry in verdict["per_speed"]:
         m = entry["weighted_rms"]
         assert entry["holds"] == (m["rear"] >= 1.05 * m["front"]) and m["ratio"] == pytest.approx(m["rear"] / m["front"])
-        # the rear third of the city bus (3.4 m rear overhang) is rougher by a_w at both speeds
-        assert entry["verdict"] == "holds"
+        # the rear third of the city bus (3.4 m rear overhang) is rougher by every metric at 9 m/s
+        if entry["speed"] == 9.0:
+            assert all(entry[k]["verdict"] == "holds" for k in ("weighted_rms", "peak", "mtvv", "vdv"))
 
 
 def test_write_comfort_outputs_stays_in_the_folder(report, tmp_path):

@@ -14,6 +14,7 @@ import pytest
 from busopt.bus import Bus
 from busopt.comfort import crossing_comfort_function
 from busopt.models import MODELS, parameter_vector
+from busopt.phases import exposure_phases
 from busopt.models.common import parameter_names
 from busopt.road import CosineSection, Route
 from busopt.simulate import SolverOptions, crossing_inputs, plan_phases, weighted_crossing_function
@@ -39,7 +40,8 @@ def test_weighted_rms_and_vdv_derivatives_match_central_differences(bus, speed):
     structure, road = crossing_inputs(phases)
     first, last = bus.body_range
     seats = (first, 0.5 * (first + last), last)
-    metrics = crossing_comfort_function("halfcar", structure, OPTIONS.weighted_integrator_key, seats)
+    metrics = crossing_comfort_function("halfcar", structure, OPTIONS.weighted_integrator_key, seats,
+                                        exposure_phases(phases))
     theta = ca.MX.sym("theta", len(parameter_names(MODELS["halfcar"])) + 1)
     out = ca.vertcat(*metrics(theta[:-1], theta[-1], road))  # a_w, VDV, rms, MSDV per seat
     value = ca.Function("value", [theta], [out])

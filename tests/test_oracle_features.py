@@ -173,12 +173,12 @@ def test_weighted_crossing_matches_an_independent_iso_weighting(road, speed):
     assert {"front_axle_weighted", "rear_axle_sickness", "seat7.5_weighted", "seat7.5_sickness"} <= set(errors)
     bad = {k: e for k, e in errors.items() if not e <= WEIGHTED_TOL}
     assert not bad, bad
-    T = oracle.duration
+    T = oracle.exposure  # the r.m.s. values average over the exposure, the doses count the tail
     for point, name in (("front_axle", "front_axle"), ("rear_axle", "rear_axle"), ("seat7.5", "seat@7.5")):
-        want = oracle.integrals(point)
+        want, exposed = oracle.integrals(point), oracle.integrals(point, until=T)
         got = comfort_metrics(res, name)
-        assert got["rms_acceleration"] == pytest.approx(math.sqrt(want["a2"] / T), rel=1e-6), point
-        assert got["weighted_rms"] == pytest.approx(math.sqrt(want["aw2"] / T), rel=1e-6), point
+        assert got["rms_acceleration"] == pytest.approx(math.sqrt(exposed["a2"] / T), rel=1e-6), point
+        assert got["weighted_rms"] == pytest.approx(math.sqrt(exposed["aw2"] / T), rel=1e-6), point
         assert got["vdv"] == pytest.approx(want["aw4"] ** 0.25, rel=1e-6), point
         assert got["msdv"] == pytest.approx(math.sqrt(want["awf2"]), rel=1e-6), point
         assert got["peak_weighted_acceleration"] == pytest.approx(oracle.peak(f"{point}_weighted"),

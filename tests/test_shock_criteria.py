@@ -3,7 +3,7 @@
 ``peak_weighted`` (max |a_w|) and ``mtvv`` (largest 1 s running r.m.s. of a_w, ISO 2631-1 6.3.1)
 are checked against the independent oracle (``tests/exact.py``: the bus and the Wk filter written
 again, solved exactly), the running r.m.s. computed there with numpy on a fine grid. The speed
-limits of every criterion but ``weighted_rms`` must not depend on the flat tail after a hump.
+limits of every criterion must not depend on the flat tail after a hump.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from scipy.integrate import cumulative_simpson
 
 from busopt.batch import Crossing
 from busopt.bus import Bus, ParameterError
-from busopt.comfort import G, ComfortCriterion, comfort_metrics
+from busopt.comfort import G, ComfortCriterion, comfort_metrics, comfort_metrics_by_window
 from busopt.humps import standard_hump
 from busopt.models import parameter_vector
 from busopt.phases import SolverOptions
@@ -113,19 +113,27 @@ def test_shock_speed_limit_brackets_the_oracle(metric, limit):
     v = road.recommended_limit
     assert exact(v) <= limit < exact(v + settings.tolerance)
 
-def test_existing_whole_crossing_metrics_are_unchanged_and_exact():
-    """weighted_rms and vdv keep their meaning: sqrt(int a_w^2 / T) and (int a_w^4)^(1/4), T the
-    whole crossing (tail included), against the oracle's Gauss-Legendre integrals."""
+def test_weighted_rms_over_the_exposure_and_vdv_over_the_crossing_are_exact():
+    """weighted_rms = sqrt(int_0^T a_w^2 / T), T the exposure (until the rear wheel leaves the
+    table: (table length + L) / v); vdv = (int a_w^4)^(1/4) over the whole crossing (tail
+    included): against the oracle's Gauss-Legendre integrals, in the speed-limit batch and in
+    simulate's comfort table alike."""
     speed = 5.0
     oracle = _oracle(speed)
+    exposure = (TABLE.length + CITY.wheelbase) / speed
     bus = np.asarray(parameter_vector(CITY, "halfcar"), float)
     crossing = _crossing()
     aw = crossing.comfort(bus, [speed], SEATS, "weighted_rms")[:, 0]
     vdv = crossing.comfort(bus, [speed], SEATS, "vdv")[:, 0]
+    res = simulate(CITY, Route.single(TABLE, "table"), speed, seats=SEATS, tail=TAIL, comfort=True)
     for k, x in enumerate(SEATS):
-        g = oracle.integrals(f"seat{x}")
-        assert aw[k] == pytest.approx(np.sqrt(g["aw2"] / oracle.duration), rel=1e-5)
-        assert vdv[k] == pytest.approx(g["aw4"] ** 0.25, rel=1e-5)
+        g, whole = oracle.integrals(f"seat{x}", until=exposure), oracle.integrals(f"seat{x}")
+        assert aw[k] == pytest.approx(np.sqrt(g["aw2"] / exposure), rel=1e-5)
+        assert vdv[k] == pytest.approx(whole["aw4"] ** 0.25, rel=1e-5)
+        m = comfort_metrics_by_window(res, f"seat@{x}", ["all", "tail"])
+        assert m["all"]["weighted_rms"] == pytest.approx(aw[k], rel=1e-9)
+        assert m["all"]["duration"] == pytest.approx(exposure, rel=1e-12)
+        assert m["tail"]["duration"] == pytest.approx(TAIL / speed, rel=1e-12)  # the tail's own window
 
 
 def test_vdv_daily_dose_of_n_passes():
@@ -145,7 +153,7 @@ def test_vdv_daily_dose_of_n_passes():
 
 
 @pytest.mark.parametrize("metric, limit", [("peak", 0.5 * G), ("peak_weighted", 0.5 * G), ("mtvv", 0.63),
-                                           ("vdv", 1.0)])
+                                           ("vdv", 1.0), ("weighted_rms", 0.5)])
 def test_speed_limit_does_not_depend_on_the_tail(metric, limit):
     """A damped bus over a 75 mm round-top hump: tails of 5 m and 100 m give the same limit."""
     bus = Bus.preset("city-bus-12m")
@@ -157,16 +165,21 @@ def test_speed_limit_does_not_depend_on_the_tail(metric, limit):
     assert abs(limits[0].recommended_limit - limits[1].recommended_limit) <= settings.tolerance
 
 
-def test_weighted_rms_depends_on_the_tail():
-    """The whole-crossing a_w is diluted by the flat road after the hump (documented): not a
-    single-shock criterion."""
-    bus = Bus.preset("city-bus-12m")
-    entry = standard_hump("uk-round-top-75")
-    v = [speed_limits(bus, [Route.single(entry.feature, entry.name)], SpeedLimitSettings(), tail=tail,
-                      criterion=ComfortCriterion("weighted_rms", 0.5)).roads[0].recommended_limit
-         for tail in (5.0, 100.0)]
-    assert v[1] > v[0] + 1.0
-
+def test_weighted_rms_of_an_undamped_bus_does_not_depend_on_the_tail():
+    """The paper's undamped bus never settles on the tail: the exposure a_w is the same for tails of
+    5 and 100 m (the tail's own window is not), in the speed-limit batch as in simulate."""
+    bus = Bus.yutong_zk6105()
+    vector = np.asarray(parameter_vector(bus, "halfcar"), float)
+    route = Route.single(TABLE, "table")
+    seats, values, tails = (0.0, 4.0, 9.0), [], []
+    for tail in (5.0, 100.0):
+        crossing = Crossing(route, bus.wheelbase, tail, "halfcar", SolverOptions(), "table")
+        values.append(crossing.comfort(vector, [6.0], seats, "weighted_rms")[:, 0])
+        res = simulate(bus, route, 6.0, seats=seats, tail=tail, comfort=True)
+        assert [comfort_metrics(res, f"seat@{x}")["weighted_rms"] for x in seats] == pytest.approx(values[-1], rel=1e-9)
+        tails.append(comfort_metrics(res, f"seat@{seats[-1]}", "tail")["weighted_rms"])
+    assert values[0] == pytest.approx(values[1], rel=1e-9)
+    assert abs(tails[0] - tails[1]) > 1e-3 * tails[1]
 
 
 def test_named_limits_are_the_iso_band_ends_and_g():

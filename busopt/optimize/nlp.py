@@ -177,7 +177,7 @@ class Solver:
             M = None
             if p.metric_seats:
                 cf = crossing_comfort_function(p.model, crossing.structure, p.cfg.options.weighted_integrator_key,
-                                               p.metric_seats)
+                                               p.metric_seats, crossing.exposure_phases)
                 cf = cf if len(active) == 1 else cf.map(len(active), "thread", min(THREADS, len(active)))
                 M = cf(B, V, crossing.road)[{"weighted_rms": 0, "vdv": 1}[p.metric]]
             for pos, j in enumerate(active):

@@ -177,7 +177,7 @@ class PostOptimal:
                 M = None
                 if p.metric_seats:
                     cf = crossing_comfort_function(p.model, crossing.structure, p.cfg.options.weighted_integrator_key,
-                                                   p.metric_seats)
+                                                   p.metric_seats, crossing.exposure_phases)
                     M = cf(B, V, crossing.road)[{"weighted_rms": 0, "vdv": 1}[p.metric]]
                 out[(r, j)] = (crossing.function(B, V, crossing.road), M, V)
         return out

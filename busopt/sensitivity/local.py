@@ -25,10 +25,10 @@ import casadi as ca
 import numpy as np
 
 from ..bus import ParameterError
-from ..crossing import INTEGRAL_NAMES, OUTPUT_ROW, evaluate, seat_integrals, weighted_crossing_function
+from ..crossing import OUTPUT_ROW, evaluate, seat_comfort, weighted_crossing_function
 from ..models import get_model, parameter_vector
 from ..models.common import parameter_names
-from ..phases import crossing_inputs, plan_phases
+from ..phases import crossing_inputs, exposure_phases, plan_phases
 from .augmented import output_derivatives, sensitivity_crossing_function
 from .parameters import road_vector_function
 
@@ -287,17 +287,11 @@ class LocalModel:
         return ca.Function("local_sensitivities", [bus, speed, q], [ca.densify(Z), ca.densify(J)])
 
     def _comfort(self, bus, speed, road, I):  # noqa: E741
-        """a_w and VDV of :attr:`comfort_seats` from the axle integrals at the crossing's end."""
-        end = {name: I[k, -1] for k, name in enumerate(INTEGRAL_NAMES)}
-        duration = (road[self._last_x1()] - road[0]) / speed
+        """a_w and VDV of :attr:`comfort_seats` (:func:`busopt.crossing.seat_comfort`)."""
         names = parameter_names(get_model(self.model))
         L = bus[names.index("cg_to_front_axle")] + bus[names.index("cg_to_rear_axle")]
-        aw, vdv = [], []
-        for x_seat in self.comfort_seats:
-            g = seat_integrals(end, x_seat / L)
-            aw.append(ca.sqrt(g["aw2"] / duration))
-            vdv.append(g["aw4"] ** 0.25)
-        return ca.vertcat(*aw, *vdv)
+        m = seat_comfort(I, road, speed, L, self.comfort_seats, self.structure, exposure_phases(self.phases))
+        return ca.vertcat(*m["weighted_rms"], *m["vdv"])
 
     def _phase_offsets(self) -> list:
         offsets, i = [], 0
@@ -305,9 +299,6 @@ class LocalModel:
             offsets.append(i)
             i += 4 + front.n_params + rear.n_params
         return offsets
-
-    def _last_x1(self) -> int:
-        return self._phase_offsets()[-1] + 1
 
     def _times(self, road, speed):
         """Sample times [s]: ``x = x0 + tau (x1 - x0)`` per phase, ``t = (x - start) / v``."""

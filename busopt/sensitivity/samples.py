@@ -118,9 +118,10 @@ def _new_gradient_function(function, rows: tuple, seeds: tuple, n: int):
 
 
 @functools.lru_cache(maxsize=32)
-def _new_comfort_gradient_function(model: str, structure: tuple, key: tuple, seats: tuple, seeds: tuple, n: int):
+def _new_comfort_gradient_function(model: str, structure: tuple, key: tuple, seats: tuple, exposure: int,
+                                    seeds: tuple, n: int):
     """``(bus, v, road) -> (a_w, VDV, d a_w/d[bus; v] S, d VDV/d[bus; v] S)`` (forward mode), mapped."""
-    fn = crossing_comfort_function(model, structure, key, seats)
+    fn = crossing_comfort_function(model, structure, key, seats, exposure)
     S = ca.DM(np.array(seeds, dtype=float))
     bus, speed = ca.MX.sym("bus", S.shape[0] - 1), ca.MX.sym("v")
     road = ca.MX.sym("road", fn.size1_in(2))
@@ -367,7 +368,7 @@ class CrossingSampler:
         nd, chunk = len(seeds[0]), min(GRADIENT_CHUNK, B.shape[1])
         with BUILD_LOCK:
             fn = _new_comfort_gradient_function(self.model, crossing.structure, crossing.options.weighted_integrator_key,
-                                                seats, seeds, chunk)
+                                                seats, crossing.exposure_phases, seeds, chunk)
         for start in range(0, B.shape[1], chunk):
             stop = min(start + chunk, B.shape[1])
             Bc, Vc = _padded(B[:, start:stop], V[start:stop], chunk)
