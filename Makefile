@@ -15,11 +15,13 @@ demo: $(VENV)/.installed
 	$(VENV)/bin/busopt simulate
 	$(VENV)/bin/busopt study paper
 
+# -n auto: one pytest worker per core; --dist loadfile keeps a file on one worker, so a module's
+# fixtures (a fast study, a design run) are built once.
 test: $(VENV)/.installed
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -m "not slow" -n auto --dist loadfile
 
 test-all: $(VENV)/.installed
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --dist loadfile
 
 bench: $(VENV)/.installed
 	$(PY) benchmarks/bench_simulate.py
