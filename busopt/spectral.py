@@ -38,7 +38,7 @@ from .models.common import RoadInput, model_equations, output_rows, pack, unpack
 from .weighting import weighting_gain_squared
 
 __all__ = ["OUTPUTS", "LinearModel", "FrequencyGrid", "linear_function", "linear_model", "road_response",
-           "mean_squares", "sweep", "comfort_function"]
+           "mean_squares", "sweep", "comfort_function", "second_order"]
 
 #: The rows of ``q``: axle-point accelerations [m/s^2], suspension deflections [m], dynamic tyre
 #: loads [N] (zero rows for a model without tyres, see :attr:`LinearModel.has_tyres`).
@@ -279,20 +279,55 @@ def sweep(lin: LinearModel, grid: FrequencyGrid, psd: np.ndarray, speeds, seat_f
     return {"a2": out[..., 0], "aw2": out[..., 1], "awf2": out[..., 2]}
 
 
+def second_order(model_name: str) -> bool:
+    """Whether the model's ``A`` is ``[[0, I], [A_k, A_c]]`` at every parameter value (positions, then
+    their rates: ``halfcar``, ``halfcar4``), checked on its symbolic Jacobian."""
+    A = linear_function(model_name)(ca.SX.sym("p", len(get_model(model_name).parameters)))[0]
+    nx, m = A.shape[0], A.shape[0] // 2
+    if nx % 2 or not A[:m, :].is_constant():
+        return False
+    return bool(np.array_equal(np.array(ca.evalf(A[:m, :])), np.hstack([np.zeros((m, m)), np.eye(m)])))
+
+
+def _resolvent(A, b_re, b_im, w, reduced: bool) -> tuple:
+    """Real and imaginary parts of ``x = (i w I - A)^-1 b`` (SX).
+
+    ``reduced`` (:func:`second_order`): with ``x = [x1; x2]``, ``x2 = i w x1 - b1`` and
+    ``(-A_k - w^2 I - i w A_c) x1 = b2 + (i w I - A_c) b1``: a real 2m system for the m positions
+    instead of 2 nx = 4m (halfcar: 590 instead of 1221 instructions per frequency, halfcar4 1958
+    instead of 7617; measured equal to numpy's complex solve to 3e-14).
+    """
+    nx = A.shape[0]
+    if not reduced:
+        eye = ca.SX.eye(nx)
+        x = ca.solve(ca.blockcat([[-A, -w * eye], [w * eye, -A]]), ca.vertcat(b_re, b_im))
+        return x[:nx], x[nx:]
+    m = nx // 2
+    Ak, Ac = A[m:, :m], A[m:, m:]
+    b1r, b1i, b2r, b2i = b_re[:m], b_im[:m], b_re[m:], b_im[m:]
+    real, imag = -Ak - w * w * ca.SX.eye(m), -w * Ac
+    y = ca.solve(ca.blockcat([[real, -imag], [imag, real]]),
+                 ca.vertcat(b2r - w * b1i - Ac @ b1r, b2i + w * b1r - Ac @ b1i))
+    x1r, x1i = y[:m], y[m:]
+    return ca.vertcat(x1r, -w * x1i - b1r), ca.vertcat(x1i, w * x1r - b1i)
+
+
+@functools.lru_cache(maxsize=None)
 def _frequency_terms(model_name: str) -> ca.Function:
-    """One frequency in real arithmetic: ``(A, B, C2, D2, n, v, L) -> [|H_A|^2; Re(H_A conj H_B); |H_B|^2]``
-    of the two axle-point accelerations (``C2``, ``D2``: their rows)."""
-    nx = len(get_model(model_name).states)
-    A, B = ca.SX.sym("A", nx, nx), ca.SX.sym("B", nx, N_INPUTS)
-    C, D = ca.SX.sym("C", 2, nx), ca.SX.sym("D", 2, N_INPUTS)
+    """One frequency in real arithmetic: ``(A, B, C, D, n, v, L) -> terms`` (7 x 1): ``|H_A|^2``,
+    ``Re(H_A conj H_B)``, ``|H_B|^2`` of the two axle-point accelerations, then ``|H_q|^2`` of the
+    deflections and tyre loads (rows 2-5 of :data:`OUTPUTS`); ``A, B, C, D`` with the sparsity of
+    :func:`linear_function`'s outputs (the structural zeros cost nothing)."""
+    lf = linear_function(model_name)
+    A, B, C, D = (ca.SX.sym(name, lf.sparsity_out(i)) for i, name in enumerate("ABCD"))
     n, v, L = ca.SX.sym("n"), ca.SX.sym("v"), ca.SX.sym("L")
     w, c, s = 2 * ca.pi * n * v, ca.cos(2 * ca.pi * n * L), ca.sin(2 * ca.pi * n * L)
     u_re = ca.vertcat(1, 0, -w * w, c, w * s, -w * w * c)  # u = [1, i w, -w^2] (1, e), e = c - i s
     u_im = ca.vertcat(0, w, 0, -s, w * c, w * w * s)
-    eye = ca.SX.eye(nx)
-    x = ca.solve(ca.blockcat([[-A, -w * eye], [w * eye, -A]]), ca.vertcat(B @ u_re, B @ u_im))
-    re, im = C @ x[:nx] + D @ u_re, C @ x[nx:] + D @ u_im
-    terms = ca.vertcat(re[0] ** 2 + im[0] ** 2, re[0] * re[1] + im[0] * im[1], re[1] ** 2 + im[1] ** 2)
+    x_re, x_im = _resolvent(A, B @ u_re, B @ u_im, w, second_order(model_name))
+    re, im = C @ x_re + D @ u_re, C @ x_im + D @ u_im
+    terms = ca.vertcat(re[0] ** 2 + im[0] ** 2, re[0] * re[1] + im[0] * im[1], re[1] ** 2 + im[1] ** 2,
+                       re[2:] ** 2 + im[2:] ** 2)
     return ca.Function("frequency_terms", [A, B, C, D, n, v, L], [terms])
 
 
@@ -300,13 +335,15 @@ def _frequency_terms(model_name: str) -> ca.Function:
 def comfort_function(model_name: str, seats: int, band: tuple, frequencies: int = 2001) -> ca.Function:
     """Spectral comfort as a differentiable CasADi function, for an optimiser.
 
-    ``(p, v, w, gd, waviness) -> (weighted_rms, rms, sickness_rms)``, each ``seats x 1`` [m/s^2]:
+    ``(p, v, w, gd, waviness) -> (weighted_rms, rms, sickness_rms, deflection_rms, tyre_load_rms)``:
     the stationary a_w (Wk), unweighted r.m.s. and Wf-weighted r.m.s. at body points ``w = x_seat
-    / L`` (``seats x 1``) for the model's parameter vector ``p`` (:func:`busopt.models.common.pack`)
-    at speed ``v`` [m/s] on an ISO 8608 road of roughness ``gd`` [m^3] and ``waviness`` over
-    ``band`` [cycles/m]. The same equations and quadrature as :func:`mean_squares`, in real
-    arithmetic: the resolvent by ``ca.solve`` of the real 2 nx system per frequency, mapped over
-    the grid. Built once per (model, seats, band, frequencies).
+    / L`` (``seats x 1``) [m/s^2], and the r.m.s. suspension deflection [m] and dynamic tyre load
+    [N] of the front and the rear axle (``2 x 1``; zeros for a model without tyres) for the model's
+    parameter vector ``p`` (:func:`busopt.models.common.pack`) at speed ``v`` [m/s] on an ISO 8608
+    road of roughness ``gd`` [m^3] and ``waviness`` over ``band`` [cycles/m]. The same equations
+    and quadrature as :func:`mean_squares`, in real arithmetic: the resolvent by ``ca.solve`` of a
+    real system per frequency (:func:`_resolvent`), mapped over the grid. Built once per (model,
+    seats, band, frequencies).
     """
     model = get_model(model_name)
     grid = FrequencyGrid.over(tuple(band), frequencies)
@@ -316,12 +353,16 @@ def comfort_function(model_name: str, seats: int, band: tuple, frequencies: int 
     A, B, C, D = linear_function(model_name)(p)
     L = unpack(model, p).cg_to_front_axle + unpack(model, p).cg_to_rear_axle
     n = ca.DM(grid.n).T
-    terms = _frequency_terms(model_name).map(frequencies)(A, B, C[:2, :], D[:2, :], n, v, L)  # 3 x F
+    terms = _frequency_terms(model_name).map(frequencies)(A, B, C, D, n, v, L)  # 7 x F
     weighted = ca.DM(grid.weights).T * gd * (n / 0.1) ** (-wav)
     f = n * v
     kinds = ca.vertcat(weighted, weighted * weighting_gain_squared("Wk", f), weighted * weighting_gain_squared("Wf", f))
-    P = terms @ kinds.T  # 3 cross terms x 3 kinds
+    P = terms[:3, :] @ kinds.T  # 3 cross terms x 3 kinds
     mix = ca.horzcat((1 - w) ** 2, 2 * w * (1 - w), w * w)  # seats x 3
-    out = [ca.sqrt(mix @ P[:, k]) for k in (1, 0, 2)]
+    axles = terms[3:, :] @ weighted.T  # deflections, tyre loads (mean squares)
+    # sqrt(0) has no derivative: a model without tyres reports exact zeros instead
+    tyres = ca.sqrt(axles[2:]) if "tyre_force_front" in output_rows(model) else ca.MX.zeros(2, 1)
+    out = [ca.sqrt(mix @ P[:, k]) for k in (1, 0, 2)] + [ca.sqrt(axles[:2]), tyres]
     return ca.Function(f"spectral_comfort_{model_name}", [p, v, w, gd, wav], out,
-                       ["p", "v", "w", "gd", "waviness"], ["weighted_rms", "rms", "sickness_rms"])
+                       ["p", "v", "w", "gd", "waviness"],
+                       ["weighted_rms", "rms", "sickness_rms", "deflection_rms", "tyre_load_rms"])

@@ -1,4 +1,5 @@
-"""``busopt optimize``: the suspension design by IPOPT (``result.json``, ``landscape.png``, ``histories.png``)."""
+"""``busopt optimize``: the suspension design by IPOPT (``result.json``, ``landscape.png``, ``histories.png``;
+no histories for the ``ride`` objective: a random road has no single crossing to show)."""
 
 from __future__ import annotations
 
@@ -22,7 +23,8 @@ def write_optimize_outputs(result: dict, folder) -> None:
     folder = Path(folder)
     write_json(folder / "result.json", result)
     plot_landscape(result, folder / "landscape.png")
-    plot_histories(result, folder / "histories.png")
+    if result["histories"]:  # none on a random road (objective "ride")
+        plot_histories(result, folder / "histories.png")
 
 
 def main(args) -> int:

@@ -19,6 +19,7 @@ from ..comfort import ComfortCriterion
 from ..simulate import SolverOptions, seat_name
 from ..speed_limit import KMH
 from .problem import DESIGN, Problem
+from .ride_design import RideRun
 from .run import Run
 from .settings import OptimizeSettings
 
@@ -108,6 +109,9 @@ class DesignDetails:
         ``peak_dynamic_tyre_load_fraction`` (max ``|F - F0| / F0``), ``peak_dynamic_tyre_load`` [N],
         ``static_tyre_load`` [N], ``min_tyre_load`` [N], ``airborne`` (bool) and the scenarios where
         they occur, from the tyre metrics of ``busopt simulate`` (:func:`busopt.tyres.tyre_metrics`).
+    ride : dict or None
+        ``objective = "ride"``: the roads and roughness, the sigmas and the a_w [m/s^2] of the
+        start and the optimum per ISO 8608 class (:meth:`busopt.optimize.ride_design.RideRun.ride_summary`).
     """
 
     objective_text: str
@@ -124,6 +128,7 @@ class DesignDetails:
     landscape: dict
     histories: dict
     tyres: dict | None = None
+    ride: dict | None = None
 
     def to_dict(self) -> dict:
         """JSON-ready: every field by name, in the order above (a deep copy)."""
@@ -210,6 +215,8 @@ class DesignResult:
             out["speed_limits"] = d["speed_limits"]
         if d["tyres"] is not None:
             out["tyres"] = d["tyres"]
+        if d["ride"] is not None:
+            out["ride"] = d["ride"]
         out["landscape"] = d["landscape"]
         out["histories"] = d["histories"]
         return out
@@ -279,7 +286,7 @@ def _message(run: Run, best_res: dict, best: dict, success: bool) -> str:
 def _scenario_list(p: Problem) -> list[dict]:
     """Every scenario as road, load case and speed (``limit`` for max-speed-limit)."""
     out = []
-    for r in range(len(p.crossings)):
+    for r in range(len(p.road_names)):
         for value, load in p.scenarios(r):
             out.append({"road": p.road_names[r], "load_case": p.load_names[load],
                         "speed": "limit" if value is None else float(value)})
@@ -330,7 +337,7 @@ def optimize(bus: Bus, routes, speeds, settings: OptimizeSettings = OptimizeSett
     inputs = OptimizeInputs(bus, tuple(routes), tuple(speeds), None if seats is None else tuple(seats), model, tail,
                             options, criterion)
     progress = progress or (lambda message: None)
-    run = Run(inputs, settings, progress)
+    run = (RideRun if settings.objective == "ride" else Run)(inputs, settings, progress)
     scan = run.scan()
     results = run.run_starts(_start_designs(run, scan))
     judged = _judged(run, results)
@@ -389,4 +396,5 @@ def _details(run: Run, scan: dict, results: list, judged: list, comparisons) -> 
         landscape=run.landscape(scan, best_design),
         histories=run.histories(bus_design, best_design, best),
         tyres=best.get("tyres"),
+        ride=run.ride_summary(bus_design, best_design) if isinstance(run, RideRun) else None,
     )

@@ -147,7 +147,7 @@ class Solver:
             if selection[k]:
                 ser = p.series[k]
                 self._bound(ser, self._selected_values(ser, selection[k], simulated), top, g, lbg, ubg, rows)
-        self._design_rows(design, g, lbg, ubg, rows)
+        self.design_rows(design, g, lbg, ubg, rows)
         nlp = {"x": x, "f": top, "g": ca.vertcat(*g)}
         options = dict(self.options)
         if max_iter is not None:
@@ -238,7 +238,7 @@ class Solver:
             ubg += [1.0] * n
             rows.append(("series", ser.key, 1.0 / ser.bound, n))
 
-    def _design_rows(self, design: list, g: list, lbg: list, ubg: list, rows: list) -> None:
+    def design_rows(self, design: list, g: list, lbg: list, ubg: list, rows: list) -> None:
         """Append the static sag and natural-frequency rows of every load case, where bounded."""
         p = self.p
         s = p.settings

@@ -113,7 +113,7 @@ class Problem:
         ]
         self.load_names = [name for name, _ in loads]
         self.load_vectors = [np.asarray(pack(self.model_module, b), float) for _, b in loads]
-        self._set_variables(bus, [b for _, b in loads])
+        self.set_variables(bus, [b for _, b in loads])
         # Crossings (one per road) and scenarios per road: (speed or fraction, load index).
         self.road_names = road_names(cfg.routes)
         self.crossings_at = self._crossings_at_each_accuracy()
@@ -146,7 +146,7 @@ class Problem:
         else:
             self.objective_seats = ()
 
-    def _set_variables(self, bus, load_buses: list) -> None:
+    def set_variables(self, bus, load_buses: list) -> None:
         """The free design variables, their bounds, the start design and the box the scan covers
         (the bounds intersected with what the sag limits allow for every load case's bus)."""
         settings = self.settings
@@ -264,9 +264,9 @@ class Problem:
                 continue
             unit = {"comfort": self.criterion.unit, "travel": "m"}.get(ser.kind, "1")
             self.entries.append(Entry(name, ser.kind, "<=", ser.bound, unit, ser.key))
-        self._add_design_entries()
+        self.add_design_entries()
 
-    def _add_design_entries(self) -> None:
+    def add_design_entries(self) -> None:
         """The closed-form entries per load case (sag, natural frequencies, road-friendly limits)
         and the variable bounds."""
         s = self.settings

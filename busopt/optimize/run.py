@@ -43,7 +43,7 @@ def _grid(problem: Problem) -> tuple[np.ndarray, list]:
     return np.stack([m.ravel() for m in mesh], axis=1), axes
 
 
-def _merit(violation: np.ndarray, objective: np.ndarray, tolerance: float, maximise: bool) -> np.ndarray:
+def scan_merit(violation: np.ndarray, objective: np.ndarray, tolerance: float, maximise: bool) -> np.ndarray:
     """One number per design: feasible ones by objective, infeasible ones after, by violation."""
     worst = np.max(violation, axis=1, initial=0.0)
     score = -objective if maximise else objective
@@ -51,7 +51,7 @@ def _merit(violation: np.ndarray, objective: np.ndarray, tolerance: float, maxim
     return np.where(worst > tolerance, 10 * span + worst * span, np.nan_to_num(score, nan=10 * span))
 
 
-def _grid_minima(merit: np.ndarray, shape: tuple) -> list[int]:
+def grid_minima(merit: np.ndarray, shape: tuple) -> list[int]:
     """Flat indices of the grid's local minima of ``merit`` (all neighbours, diagonals included), best first."""
     M = merit.reshape(shape)
     minima = []
@@ -186,9 +186,9 @@ class Run:
         else:
             assessed = p.assess(designs, accuracy="scan")
             viol, objective = assessed["violation"], assessed["objective"]
-        merit = _merit(viol, objective, self.s.constraint_tolerance, p.max_speed)
+        merit = scan_merit(viol, objective, self.s.constraint_tolerance, p.max_speed)
         shape = tuple(a.size for a in axes)
-        minima = _grid_minima(merit, shape)
+        minima = grid_minima(merit, shape)
         if not p.max_speed:
             n_sims = designs.shape[0] * len(p.scenarios(0)) * len(p.crossings)
         seconds = time.perf_counter() - t0

@@ -11,11 +11,12 @@ import tempfile
 from dataclasses import dataclass, field
 
 from ..bus import Bus, ParameterError
+from ..roughness import CLASSES
 from ..speed_limit_settings import SpeedLimitSettings
 from ..validation import check_keys, number, pair, seat_list, whole
 from ..validity import check_speed
 
-OBJECTIVES = ("peak", "comfort", "max-speed-limit")
+OBJECTIVES = ("peak", "comfort", "max-speed-limit", "ride")
 #: The EU "road-friendly suspension" limits (Council Directive 96/53/EC, Annex II, points 2.3 and
 #: 2.5, defined in its point 3): the sprung mass above an axle vibrates freely at no more than
 #: 2.0 Hz, and its mean damping ratio is more than 20 % of critical.
@@ -113,11 +114,16 @@ class OptimizeSettings:
 
     Parameters
     ----------
-    objective : {"peak", "comfort", "max-speed-limit"}
+    objective : {"peak", "comfort", "max-speed-limit", "ride"}
         ``peak`` (default): minimise the peak ``|a|`` [m/s^2] at ``objective_seat`` over all
         scenarios. ``comfort``: minimise the comfort metric (``[comfort]``) at the worst comfort
         seat. ``max-speed-limit``: maximise the recommended speed limit [m/s] on the worst road,
-        the criterion, speed range and tolerance being those of ``busopt speed-limit``.
+        the criterion, speed range and tolerance being those of ``busopt speed-limit``. ``ride``:
+        minimise the exact ensemble a_w [m/s^2] (ISO 2631-1 Wk, :mod:`busopt.spectral`) at
+        ``objective_seat`` (default the worst comfort seat) on ISO 8608 roads (every road an
+        ``iso8608`` feature) over the speeds and load cases; travel, tyre loads and the comfort
+        constraint are bounds on ``ride_sigmas`` standard deviations
+        (:mod:`busopt.optimize.ride_design`).
     objective_seat : float or None
         Seat of the ``peak`` objective [m behind the front axle]; default the rear-most listed seat
         (the config's ``[seats]``, else :meth:`Bus.default_seats` as ``simulate``).
@@ -212,6 +218,17 @@ class OptimizeSettings:
         Raw ``casadi.nlpsol`` options (``{"ipopt.print_level": 5}``), merged last.
     speed_limit : SpeedLimitSettings
         The criterion and speed range of ``max-speed-limit`` (the ``[speed_limit]`` section).
+    ride_classes : tuple of str or None
+        ``ride``: the ISO 8608 classes the design must serve (default each road's own roughness);
+        every mean square is proportional to Gd(n0), so the roughest class sets every row.
+    ride_sigmas : float
+        ``ride``: travel ``ride_sigmas sigma_deflection <= travel_max``, tyre loads ``ride_sigmas
+        sigma_F <= dynamic_tyre_load_max F0`` (and ``<= F0`` with ``no_lift_off``), with the
+        stationary standard deviations (default 3: 3 sigma, exceeded 0.27 % of the time by a
+        Gaussian response; 1 bounds the r.m.s.).
+    ride_frequencies : int
+        ``ride``: Simpson points of the NLP's quadrature (odd; default 501: r.m.s. within 4e-5 of a
+        40 001-point grid on the city bus, measured); the reported values use 2001 (1.4e-7).
     """
 
     objective: str = "peak"
@@ -242,6 +259,9 @@ class OptimizeSettings:
     constraint_tolerance: float = 1e-3
     nlpsol_options: dict = field(default_factory=dict)
     speed_limit: SpeedLimitSettings = SpeedLimitSettings()
+    ride_classes: tuple | None = None
+    ride_sigmas: float = 3.0
+    ride_frequencies: int = 501
 
     def __post_init__(self):
         s = "optimize"
@@ -287,6 +307,7 @@ class OptimizeSettings:
         if not isinstance(self.nlpsol_options, dict):
             raise ParameterError(f"optimize.nlpsol_options must be a table of casadi options, got {self.nlpsol_options!r}")
         check_nlpsol_options(self.nlpsol_options)
+        self._check_ride()
         loads = []
         for case in self.load_cases:
             if not isinstance(case, LoadCase):
@@ -295,6 +316,22 @@ class OptimizeSettings:
         if not loads and not self.include_config_load:
             raise ParameterError("optimize.include_config_load = false needs at least one optimize.load_cases entry")
         object.__setattr__(self, "load_cases", tuple(loads))
+
+    def _check_ride(self) -> None:
+        """The ``ride_*`` keys (one line naming the key)."""
+        if self.ride_classes is not None:
+            if not isinstance(self.ride_classes, (list, tuple)) or not self.ride_classes:
+                raise ParameterError(f"optimize.ride_classes must be a non-empty list of ISO 8608 classes, "
+                                     f"got {self.ride_classes!r}")
+            for name in self.ride_classes:
+                if name not in CLASSES:
+                    raise ParameterError(f"optimize.ride_classes contains {name!r}; allowed values are "
+                                         f"{', '.join(CLASSES)}")
+            object.__setattr__(self, "ride_classes", tuple(self.ride_classes))
+        number("optimize", "ride_sigmas", self.ride_sigmas, "(standard deviations)", positive=True)
+        whole("optimize", "ride_frequencies", self.ride_frequencies, 3)
+        if self.ride_frequencies % 2 == 0 or self.ride_frequencies > 200_001:
+            raise ParameterError(f"optimize.ride_frequencies = {self.ride_frequencies!r} must be odd and at most 200001")
 
     @classmethod
     def from_table(cls, table: dict | None, speed_limit: SpeedLimitSettings | None = None) -> "OptimizeSettings":
@@ -311,7 +348,7 @@ class OptimizeSettings:
             if table.get(key, None) is False:
                 table[key] = None
         for key in ("speeds", "comfort_seats", "k_front_bounds", "k_rear_bounds", "c_front_bounds",
-                    "c_rear_bounds", "sag_bounds", "frequency_bounds"):
+                    "c_rear_bounds", "sag_bounds", "frequency_bounds", "ride_classes"):
             if isinstance(table.get(key), list):
                 table[key] = tuple(table[key])
         cases = table.get("load_cases", [])
