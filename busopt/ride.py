@@ -58,12 +58,13 @@ RIDE_UNITS = {"speed": "m/s", "weighted_rms": "m/s^2 (Wk)", "rms_acceleration": 
               "p05": "m/s^2 (a_w)", "p95": "m/s^2 (a_w)"}
 
 
-def ride_road(route) -> Iso8608Road:
-    """The one ISO 8608 feature a ride runs on (a route of exactly one such feature)."""
+def ride_road(route, what: str = "busopt ride") -> Iso8608Road:
+    """The one ISO 8608 feature a ride runs on (a route of exactly one such feature); ``what``
+    names the command or objective in the message."""
     found = iso8608_features(route)
     if len(found) != 1 or len(route.features) != 1:
         kinds = ", ".join(type(f).__name__ for _, f in route.features)
-        raise ParameterError(f"busopt ride needs a road of one feature of type 'iso8608' ([road] type = \"iso8608\"), "
+        raise ParameterError(f"{what} needs a road of one feature of type 'iso8608' ([road] type = \"iso8608\"), "
                              f"got {kinds}")
     return found[0]
 

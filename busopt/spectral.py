@@ -289,13 +289,50 @@ def second_order(model_name: str) -> bool:
     return bool(np.array_equal(np.array(ca.evalf(A[:m, :])), np.hstack([np.zeros((m, m)), np.eye(m)])))
 
 
+def _complex_solve(Gr, Gi, cr, ci) -> tuple:
+    """``z = G^-1 c`` for a complex ``m x m`` matrix ``G = Gr + i Gi`` (SX, real and imaginary parts)
+    by Gaussian elimination without pivoting, in scalars.
+
+    Without pivoting because every pivot of the models' ``-A_k - w^2 I - i w A_c`` is nonzero: its
+    diagonal is ``k_jj / m_jj - w^2 + i w c_jj / m_jj`` of a mass with positive spring and damper
+    (real part ``> 0`` at ``w = 0``, imaginary part ``> 0`` beyond), and the elimination keeps the
+    system's physical couplings small against the diagonal (checked against numpy's pivoted
+    complex solve through the eigenvectors to 1e-10, ``tests/test_ride.py``). A quarter of the
+    instructions of ``ca.solve`` on the real 2m system (halfcar 86 instead of 206, halfcar4 508
+    instead of 1324).
+    """
+    m = Gr.shape[0]
+    ar = [[Gr[i, j] for j in range(m)] for i in range(m)]
+    ai = [[Gi[i, j] for j in range(m)] for i in range(m)]
+    br, bi = [cr[i] for i in range(m)], [ci[i] for i in range(m)]
+
+    def divide(xr, xi, yr, yi):
+        d = yr * yr + yi * yi
+        return (xr * yr + xi * yi) / d, (xi * yr - xr * yi) / d
+
+    for k in range(m):
+        for i in range(k + 1, m):
+            fr, fi = divide(ar[i][k], ai[i][k], ar[k][k], ai[k][k])
+            for j in range(k + 1, m):
+                ar[i][j], ai[i][j] = (ar[i][j] - (fr * ar[k][j] - fi * ai[k][j]),
+                                      ai[i][j] - (fr * ai[k][j] + fi * ar[k][j]))
+            br[i], bi[i] = br[i] - (fr * br[k] - fi * bi[k]), bi[i] - (fr * bi[k] + fi * br[k])
+    zr, zi = [0] * m, [0] * m
+    for i in reversed(range(m)):
+        sr, si = br[i], bi[i]
+        for j in range(i + 1, m):
+            sr, si = sr - (ar[i][j] * zr[j] - ai[i][j] * zi[j]), si - (ar[i][j] * zi[j] + ai[i][j] * zr[j])
+        zr[i], zi[i] = divide(sr, si, ar[i][i], ai[i][i])
+    return ca.vertcat(*zr), ca.vertcat(*zi)
+
+
 def _resolvent(A, b_re, b_im, w, reduced: bool) -> tuple:
     """Real and imaginary parts of ``x = (i w I - A)^-1 b`` (SX).
 
     ``reduced`` (:func:`second_order`): with ``x = [x1; x2]``, ``x2 = i w x1 - b1`` and
-    ``(-A_k - w^2 I - i w A_c) x1 = b2 + (i w I - A_c) b1``: a real 2m system for the m positions
-    instead of 2 nx = 4m (halfcar: 590 instead of 1221 instructions per frequency, halfcar4 1958
-    instead of 7617; measured equal to numpy's complex solve to 3e-14).
+    ``(-A_k - w^2 I - i w A_c) x1 = b2 + (i w I - A_c) b1``, an m x m complex system for the m
+    positions (:func:`_complex_solve`) instead of ``ca.solve`` on the real 2 nx = 4m system
+    (instructions per frequency with the output rows: halfcar 1221 before, halfcar4 7617).
     """
     nx = A.shape[0]
     if not reduced:
@@ -305,10 +342,8 @@ def _resolvent(A, b_re, b_im, w, reduced: bool) -> tuple:
     m = nx // 2
     Ak, Ac = A[m:, :m], A[m:, m:]
     b1r, b1i, b2r, b2i = b_re[:m], b_im[:m], b_re[m:], b_im[m:]
-    real, imag = -Ak - w * w * ca.SX.eye(m), -w * Ac
-    y = ca.solve(ca.blockcat([[real, -imag], [imag, real]]),
-                 ca.vertcat(b2r - w * b1i - Ac @ b1r, b2i + w * b1r - Ac @ b1i))
-    x1r, x1i = y[:m], y[m:]
+    x1r, x1i = _complex_solve(-Ak - w * w * ca.SX.eye(m), -w * Ac,
+                              b2r - w * b1i - Ac @ b1r, b2i + w * b1r - Ac @ b1i)
     return ca.vertcat(x1r, -w * x1i - b1r), ca.vertcat(x1i, w * x1r - b1i)
 
 

@@ -72,7 +72,7 @@ class RideProblem(Problem):
             raise ParameterError(f"optimize.objective = 'ride' with bus.c_front = {bus.c_front:g}, c_rear = "
                                  f"{bus.c_rear:g} N s/m: an undamped axle rides unboundedly on a random road; "
                                  "set optimize.free_damping = true or damp the bus")
-        self.roads = [ride_road(route) for route in cfg.routes]
+        self.roads = [ride_road(route, "optimize.objective = 'ride'") for route in cfg.routes]
         self.road_names = road_names(cfg.routes)
         classes = settings.ride_classes
         self.gd = [max(CLASSES[k] for k in classes) if classes else road.roughness for road in self.roads]
@@ -216,10 +216,11 @@ class RideRun:
         self.s, self.progress = settings, progress
         self.solver = Solver(self.p)
         self.started = time.perf_counter()
-        self.nlp, self.lbg, self.ubg, self.row_map = self._build()
+        self.nlp, self.lbg, self.ubg, self.row_map, self.rows_function = self._build()
 
     def _build(self) -> tuple:
-        """The one NLP of the run: ``min gamma`` over the scaled design and ``gamma``."""
+        """The one NLP of the run: ``min gamma`` over the scaled design and ``gamma``; also its rows
+        as a function of ``x`` (``ride_rows``, for the derivative checks)."""
         p, solver = self.p, self.solver
         x = ca.MX.sym("x", len(solver.names))
         design = [ca.MX(v) for v in p.start_design]
@@ -246,8 +247,8 @@ class RideRun:
         static = []
         solver.design_rows(design, g, lbg, ubg, static)
         nlp = {"x": x, "f": gamma, "g": ca.vertcat(*g)}
-        return ca.nlpsol("busopt_ride_design", "ipopt", nlp, solver.options), np.array(lbg), np.array(ubg), \
-            (row_map, static)
+        return (ca.nlpsol("busopt_ride_design", "ipopt", nlp, solver.options), np.array(lbg), np.array(ubg),
+                (row_map, static), ca.Function("ride_rows", [x], [nlp["g"]], ["x"], ["g"]))
 
     def scan(self) -> dict:
         p, s = self.p, self.s
