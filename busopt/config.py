@@ -10,6 +10,7 @@ before any of this, so an error in one names its key like an error in the file.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import tomllib
 from dataclasses import dataclass, field
@@ -114,6 +115,9 @@ class RunConfig:
         How reports name the bus: its preset, ``" (edited)"`` after it when ``[bus]`` changes fields.
     ride : RideSettings or None
         The ``[ride]`` section of ``busopt ride``, checked (defaults when absent).
+    defaulted : tuple of str
+        The sections the config did not have that a command's own defaults supplied
+        (:func:`load_config`'s ``defaults``), for the command to say so.
     """
 
     bus: Bus = field(default_factory=Bus.yutong_zk6105)
@@ -132,6 +136,7 @@ class RunConfig:
     humps: HumpSettings | None = None
     bus_name: str = "yutong-zk6105"
     ride: RideSettings | None = None
+    defaulted: tuple = ()
 
     @property
     def seat_positions(self) -> tuple:
@@ -270,7 +275,7 @@ def _copy_tables(data: dict) -> dict:
     return {k: _copy_tables(v) if isinstance(v, dict) else v for k, v in data.items()}
 
 
-def load_config(path=None, *, overrides=()) -> RunConfig:
+def load_config(path=None, *, overrides=(), defaults=None) -> RunConfig:
     """Read a TOML run configuration (or the defaults when ``path`` is None).
 
     Every section of :data:`SECTIONS` is accepted and checked, whichever command reads the config.
@@ -281,6 +286,10 @@ def load_config(path=None, *, overrides=()) -> RunConfig:
     overrides : iterable of str
         ``section.key=value`` strings (the CLI's ``--set``), merged into the file's tables before
         they are checked (:func:`apply_overrides`).
+    defaults : dict, optional
+        A command's own tables for the sections the file does not have (``busopt ride``: a random
+        road and a damped bus), each whole; ``road`` only when the file has no ``[[roads]]``. The
+        overrides then edit them (``--set road.class=D``). :attr:`RunConfig.defaulted` names them.
 
     Raises
     ------
@@ -288,7 +297,8 @@ def load_config(path=None, *, overrides=()) -> RunConfig:
         With a one-line message naming the key and the problem.
     """
     data, base_dir = ({}, Path.cwd()) if path is None else (_read(Path(path)), Path(path).parent)
-    data = apply_overrides(data, overrides)
+    defaulted = tuple(name for name in (defaults or {}) if name not in data and not (name == "road" and "roads" in data))
+    data = apply_overrides({**data, **{name: copy.deepcopy(defaults[name]) for name in defaulted}}, overrides)
     _check_keys("config", data, set(SECTIONS))
     for name in SECTIONS:
         if name in data and not isinstance(data[name], list if name == "roads" else dict):
@@ -322,7 +332,7 @@ def load_config(path=None, *, overrides=()) -> RunConfig:
     humps = HumpSettings.from_table(data.get("humps"))
     return RunConfig(bus, seats, routes[0], routes, model, speeds, tail, options, criterion, extra,
                      speed_limit, optimize, sensitivity, humps, _bus_name(data.get("bus", {})),
-                     RideSettings.from_table(data.get("ride")))
+                     RideSettings.from_table(data.get("ride")), defaulted)
 
 
 def _read(path: Path) -> dict:

@@ -3,6 +3,7 @@ time-domain engine (a steady sinusoid, a periodic ISO 8608 realisation), and its
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -204,9 +205,39 @@ def test_busopt_ride_writes_its_records_and_figures(tmp_path):
     assert json.loads(proc.stdout)["records"] == result["records"]
 
 
+def test_busopt_ride_without_a_config_rides_a_damped_bus_on_a_class_c_road(tmp_path):
+    """The global defaults (the paper's undamped bus on a cosine road) have no stationary ride:
+    a section the config lacks is busopt ride's own (README, Ride on random roads), and --set
+    edits it; the run says so on stderr, in ride.json and in ride.md."""
+    proc = run_busopt("ride", "--set", "road.class=D", "--set", "run.speeds=[12.0]", "--out", tmp_path / "out",
+                      cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "no [road] in the config: an ISO 8608 class D road, 200 m, seed 0" in proc.stderr
+    assert "no [bus] in the config: the city-bus-12m preset (damped: 18400 / 32700 N s/m)" in proc.stderr
+    result = json.loads((tmp_path / "out" / "ride.json").read_text())
+    assert result["class"] == "D" and result["length"] == 200.0 and result["bus"] == dataclasses.asdict(BUS)
+    assert set(result["defaults"]) == {"road", "bus"}
+    assert "busopt ride's default: [bus] the city-bus-12m preset" in (tmp_path / "out" / "ride.md").read_text()
+
+
+def test_a_commands_defaults_fill_only_the_sections_a_config_lacks(tmp_path):
+    from busopt.commands.ride import RIDE_DEFAULTS
+    from busopt.config import load_config
+    cfg = load_config(None, defaults=RIDE_DEFAULTS)
+    assert cfg.defaulted == ("road", "bus") and cfg.bus == BUS
+    road = cfg.route.features[0][1]
+    assert (road.label, road.roughness, road.length, road.seed) == ("C", 256e-6, 200.0, 0)
+    (tmp_path / "c.toml").write_text('[[roads]]\ntype = "iso8608"\nclass = "B"\nlength = 100.0\n'
+                                     '[bus]\npreset = "yutong-zk6105"\n')
+    cfg = load_config(tmp_path / "c.toml", defaults=RIDE_DEFAULTS)
+    assert cfg.defaulted == () and cfg.bus == Bus.yutong_zk6105() and cfg.route.features[0][1].label == "B"
+    assert load_config(None).defaulted == () and load_config(None).bus == Bus.yutong_zk6105()
+
+
 @pytest.mark.parametrize("text, fragment", [
-    ('[bus]\npreset = "city-bus-12m"\n', "needs a road of one feature of type 'iso8608'"),
-    ('[road]\ntype = "iso8608"\nclass = "C"\nlength = 100.0\n', "undamped mode"),
+    ('[bus]\npreset = "city-bus-12m"\n[road]\ntype = "cosine-section"\namplitude = 0.03\nwavelength = 10.6\n',
+     "needs a road of one feature of type 'iso8608'"),
+    ('[bus]\npreset = "yutong-zk6105"\n[road]\ntype = "iso8608"\nclass = "C"\nlength = 100.0\n', "undamped mode"),
 ])
 def test_busopt_ride_bad_input_is_one_line_exit_2(tmp_path, text, fragment):
     (tmp_path / "r.toml").write_text(text)

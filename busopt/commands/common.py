@@ -25,14 +25,15 @@ def print_warnings(warnings) -> None:
         print(f"busopt: warning: {message}", file=sys.stderr, flush=True)
 
 
-def load(args):
-    """The command's config: its file (if any) with the ``--set`` overrides merged in."""
-    return load_config(args.config, overrides=args.overrides)
+def load(args, defaults=None):
+    """The command's config: its file (if any) with the command's ``defaults`` for the sections it
+    lacks (:func:`busopt.config.load_config`) and the ``--set`` overrides merged in."""
+    return load_config(args.config, overrides=args.overrides, defaults=defaults)
 
 
-def load_one_road(args, command: str):
+def load_one_road(args, command: str, defaults=None):
     """The config of a command that runs on a single road."""
-    cfg = load(args)
+    cfg = load(args, defaults)
     if len(cfg.routes) > 1:
         raise ParameterError(f"{command} takes one road: use [road], not [[roads]]")
     return cfg

@@ -7,11 +7,27 @@ import json
 from pathlib import Path
 
 from ..outputs import write_json, write_records_csv
-from ..ride import ride
+from ..ride import ride, ride_road
 from ..speed_limit import KMH
 from .common import load_one_road, progress, write_outputs
 
-__all__ = ["main", "ride_markdown", "CSV_COLUMNS"]
+__all__ = ["main", "ride_markdown", "CSV_COLUMNS", "RIDE_DEFAULTS"]
+
+#: What ``busopt ride`` rides when the config does not say: the global defaults are the paper's
+#: case (an undamped bus on a cosine road), which has no stationary response to a random road. A
+#: section the config has is used as written (an undamped bus, a deterministic road: exit 2).
+RIDE_DEFAULTS = {
+    "road": {"type": "iso8608", "class": "C", "length": 200.0},  # a ordinary road, ISO 8608's middle class
+    "bus": {"preset": "city-bus-12m"},  # damped (18.4 / 32.7 kN s/m), sags 0.21 / 0.17 m
+}
+
+
+def _default_text(cfg, name: str) -> str:
+    """What ``busopt ride`` rides in place of a missing section (its default, with any ``--set``)."""
+    if name == "bus":
+        return f"the {cfg.bus_name} preset (damped: {cfg.bus.c_front:g} / {cfg.bus.c_rear:g} N s/m)"
+    road = ride_road(cfg.route)
+    return f"an ISO 8608 class {road.label} road, {road.length:g} m, seed {road.seed}"
 
 #: The columns of ``ride.csv`` (keys of a ``ride.json`` record).
 CSV_COLUMNS = ("road", "class", "speed", "point", "method", "weighted_rms", "rms_acceleration", "vdv", "msdv",
@@ -32,6 +48,8 @@ def ride_markdown(result: dict) -> str:
              f"Class {result['class']} (Gd(n0) = {result['gd']:.4g} m^3, waviness {result['waviness']:g}), "
              f"length {result['length']:g} m, band {result['band'][0]:g}-{result['band'][1]:g} cycles/m; "
              f"model {result['model']}.", "", f"Method: {result['method']}.", "",
+             *[f"Not in the config, busopt ride's default: [{name}] {text}." for name, text in
+               result.get("defaults", {}).items()], *([""] if result.get("defaults") else []),
              "| speed [m/s] | point | a_w [m/s^2] | r.m.s. [m/s^2] | eVDV [m/s^1.75] | MSDV [m/s^1.5] | label "
              "| deflection r.m.s. [m] | tyre load r.m.s. [N] |", "|---:|---|---:|---:|---:|---:|---|---:|---:|"]
     for r in (r for r in result["records"] if r["method"] == "spectral"):
@@ -81,12 +99,15 @@ def write_ride_outputs(result: dict, folder) -> None:
 
 def main(args) -> int:
     """Exit status 0 (a class without a comfortable speed is a result, not a failure)."""
-    cfg = load_one_road(args, "busopt ride")
+    cfg = load_one_road(args, "busopt ride", RIDE_DEFAULTS)
+    for name in cfg.defaulted:
+        progress(f"busopt ride: no [{name}] in the config: {_default_text(cfg, name)} (set [{name}] to choose)")
 
     def compute() -> dict:
-        return ride(cfg.bus, cfg.route, cfg.speeds, cfg.seat_positions, cfg.speed_limit, criterion=cfg.criterion,
-                    model=cfg.model, frequencies=cfg.ride.frequencies, realisations=cfg.ride.realisations,
-                    options=cfg.options, progress=progress)
+        result = ride(cfg.bus, cfg.route, cfg.speeds, cfg.seat_positions, cfg.speed_limit, criterion=cfg.criterion,
+                      model=cfg.model, frequencies=cfg.ride.frequencies, realisations=cfg.ride.realisations,
+                      options=cfg.options, progress=progress)
+        return {**result, "defaults": {name: _default_text(cfg, name) for name in cfg.defaulted}}
 
     _, result = write_outputs(args, "ride", compute, write_ride_outputs)
     if args.json:
