@@ -2,8 +2,8 @@
 """Time the spectral (frequency-domain) ride comfort against the time-domain crossing it replaces.
 
 Scenario: city-bus-12m, ``halfcar`` and ``halfcar4``, an ISO 8608 class C road (w = 2, the ISO
-band 0.011-2.83 cycles/m), the Simpson grid of 2001 spatial frequencies, 12 seat rows over the
-body.
+band 0.011-2.83 cycles/m), the default Simpson grid (:data:`busopt.spectral.DEFAULT_FREQUENCIES`
+= 601 points, uniform in ln n + n / 0.3), 12 seat rows over the body.
 
 Methods (one process, ``time.perf_counter``, median of warm runs in interleaved blocks):
 
@@ -12,6 +12,9 @@ Methods (one process, ``time.perf_counter``, median of warm runs in interleaved 
     eigen-decomposition) and the frequency grid: once per bus.
 ``one speed``
     :func:`busopt.spectral.mean_squares` at 12 m/s, every seat, seats only (a_w, r.m.s., Wf).
+``one speed, 2001 log``
+    The same on the grid before (2001 points uniform in ln n, the same accuracy, 1.4e-7): the
+    baseline of the grid's gain.
 ``one speed + axles``
     The same with the axles' deflections and tyre loads.
 ``40 speeds``
@@ -56,12 +59,12 @@ from busopt.ride import ensemble_records  # noqa: E402
 from busopt.road import Route  # noqa: E402
 from busopt.roughness import DEFAULT_BAND, Iso8608Road  # noqa: E402
 from busopt.simulate import simulate  # noqa: E402
-from busopt.spectral import FrequencyGrid, linear_model, mean_squares, sweep  # noqa: E402
+from busopt.spectral import DEFAULT_FREQUENCIES, FrequencyGrid, linear_model, mean_squares, sweep  # noqa: E402
 from baseline import time_interleaved  # noqa: E402
 
 GOAL = "one speed, every seat <= 1 ms after the build; a 40-speed sweep <= 40 ms"
 GOAL_ONE_MS, GOAL_SWEEP_MS = 1.0, 40.0
-SPEED, FREQUENCIES, SEATS = 12.0, 2001, 12
+SPEED, FREQUENCIES, SEATS = 12.0, DEFAULT_FREQUENCIES, 12
 
 
 def _spectral_calls(bus: Bus, model: str) -> dict:
@@ -71,9 +74,15 @@ def _spectral_calls(bus: Bus, model: str) -> dict:
     lin = linear_model(bus, model)
     w = np.linspace(*bus.body_range, SEATS) / lin.wheelbase
     speeds = np.linspace(1.0, 20.0, 40)
+    u = np.linspace(np.log(DEFAULT_BAND[0]), np.log(DEFAULT_BAND[1]), 2001)  # the log grid before
+    simpson = np.where(np.arange(2001) % 2, 4.0, 2.0)
+    simpson[[0, -1]] = 1.0
+    log_grid = FrequencyGrid(np.exp(u), simpson * (u[1] - u[0]) / 3.0 * np.exp(u))
+    log_psd = road.psd(log_grid.n)
     return {
         "build": lambda: (linear_model(bus, model), FrequencyGrid.over(DEFAULT_BAND, FREQUENCIES)),
         "one speed": lambda: mean_squares(lin, grid, psd, SPEED, w, axles=False),
+        "one speed, 2001 log": lambda: mean_squares(lin, log_grid, log_psd, SPEED, w, axles=False),
         "one speed + axles": lambda: mean_squares(lin, grid, psd, SPEED, w),
         "40 speeds": lambda: sweep(lin, grid, psd, speeds, w),
         "40 single calls": lambda: [mean_squares(lin, grid, psd, v, w, axles=False) for v in speeds],

@@ -36,7 +36,7 @@ from .roughness import CLASSES, Iso8608Road, iso8608_features
 from .models import get_model
 from .models.common import pack, unpack
 from .simulate import seat_name
-from .spectral import FrequencyGrid, linear_model, mean_squares, road_response, sweep
+from .spectral import DEFAULT_FREQUENCIES, GRID_KNEE, FrequencyGrid, linear_model, mean_squares, road_response, sweep
 from .validation import check_on_body
 from .weighting import weighting_response
 
@@ -84,7 +84,7 @@ def _metrics(ms: dict, speed: float, length: float, scale: float) -> dict:
 
 
 def ensemble_records(bus: Bus, road: Iso8608Road, speeds, seats, *, model: str = "halfcar", name: str = "iso8608",
-                     frequencies: int = 2001) -> list[dict]:
+                     frequencies: int = DEFAULT_FREQUENCIES) -> list[dict]:
     """Flat spectral records: one per speed and point (each seat, then both axle points).
 
     Parameters
@@ -139,7 +139,7 @@ def ensemble_records(bus: Bus, road: Iso8608Road, speeds, seats, *, model: str =
 
 
 def criterion_curve(bus: Bus, road: Iso8608Road, seats, metric: str = "weighted_rms", *, model: str = "halfcar",
-                    frequencies: int = 2001):
+                    frequencies: int = DEFAULT_FREQUENCIES):
     """``C(v)``: the largest a_w [m/s^2] (or eVDV [m/s^1.75]) over ``seats`` at speed ``v`` on ``road``.
 
     Returns a function of the speed [m/s]: a float for a float (~1 ms), an array for an array
@@ -238,7 +238,7 @@ def spectra(bus: Bus, road: Iso8608Road, speeds, seats, *, model: str = "halfcar
 
 
 def seat_map(bus: Bus, road: Iso8608Road, speeds, *, model: str = "halfcar", positions: int = 41,
-             frequencies: int = 2001) -> dict:
+             frequencies: int = DEFAULT_FREQUENCIES) -> dict:
     """a_w [m/s^2] along the whole body (``positions`` points) at each speed: ``x``, ``speed``, ``weighted_rms``."""
     lin = linear_model(bus, model)
     grid = FrequencyGrid.over(road.band, frequencies)
@@ -260,7 +260,7 @@ def _criterion(criterion: ComfortCriterion, settings) -> tuple[str, float, str]:
 
 
 def ride(bus: Bus, route, speeds, seats, settings, *, criterion: ComfortCriterion = ComfortCriterion(),
-         model: str = "halfcar", name: str | None = None, frequencies: int = 2001, curve_speeds: int = 40,
+         model: str = "halfcar", name: str | None = None, frequencies: int = DEFAULT_FREQUENCIES, curve_speeds: int = 40,
          realisations: int = 0, options: SolverOptions = SolverOptions(), progress=None) -> dict:
     """Everything ``busopt ride`` reports, JSON-ready (``ride.json``).
 
@@ -309,8 +309,8 @@ def ride(bus: Bus, route, speeds, seats, settings, *, criterion: ComfortCriterio
         "road": name, "class": road.label, "gd": road.roughness, "waviness": road.waviness, "length": road.length,
         "seed": road.seed, "band": list(road.band), "model": model, "bus": dataclasses.asdict(bus),
         "seats": [seat_name(s) for s in seats], "frequencies": frequencies, "units": RIDE_UNITS,
-        "method": ("spectral: a_w^2 = int |Wk(n v) (H_A(n v) + H_B(n v) exp(-i 2 pi n L))|^2 Gd(n) dn, Simpson in ln n "
-                   f"on {frequencies} points over the band; eVDV = 1.4 a_w T^(1/4), T = length / speed"),
+        "method": ("spectral: a_w^2 = int |Wk(n v) (H_A(n v) + H_B(n v) exp(-i 2 pi n L))|^2 Gd(n) dn, Simpson in ln n + n / "
+                   f"{GRID_KNEE:g} on {frequencies} points over the band; eVDV = 1.4 a_w T^(1/4), T = length / speed"),
         "records": ensemble_records(bus, road, speeds, seats, model=model, name=name, frequencies=frequencies)
         + [rec for v in (speeds if realisations else ()) for rec in monte_carlo(
             bus, road, v, seats, range(road.seed, road.seed + realisations), model=model, options=options, name=name,
@@ -325,7 +325,7 @@ def ride(bus: Bus, route, speeds, seats, settings, *, criterion: ComfortCriterio
 
 
 def spectral_road_limit(bus: Bus, route, name: str, settings, criterion: ComfortCriterion, seats, *,
-                        model: str = "halfcar", frequencies: int = 2001) -> dict:
+                        model: str = "halfcar", frequencies: int = DEFAULT_FREQUENCIES) -> dict:
     """One ``speed_limits.json`` road entry for an ISO 8608 road, from the spectral criterion.
 
     The keys of :meth:`busopt.speed_limit.RoadLimit.to_dict` (the scan, bands, limit of the

@@ -29,6 +29,7 @@ from .phases import SolverOptions
 from .road import Route
 from .roughness import Iso8608Road
 from .simulate import seat_name, simulate
+from .spectral import DEFAULT_FREQUENCIES
 from .tyres import tyre_metrics
 from .validation import check_keys, whole
 
@@ -47,13 +48,13 @@ class RideSettings:
     Parameters
     ----------
     frequencies : int
-        Points of the spectral quadrature (odd, 3 to 200 001; default 2001).
+        Points of the spectral quadrature (odd, 3 to 200 001; default 601, :data:`busopt.spectral.DEFAULT_FREQUENCIES`).
     realisations : int
         Time-domain Monte Carlo realisations per speed (seeds ``road.seed``, ``road.seed + 1``,
         ...); 0 (default) for none, else at least 2.
     """
 
-    frequencies: int = 2001
+    frequencies: int = DEFAULT_FREQUENCIES
     realisations: int = 0
 
     def __post_init__(self):

@@ -17,9 +17,11 @@ Mean squares: with the one-sided road PSD ``Gd(n)`` [m^3] and ``S(f) df = Gd(n) 
 
     E[q^2] = int |W(n v)|^2 |H_q(n)|^2 Gd(n) dn       (W = 1, Wk or Wf of ISO 2631-1),
 
-evaluated by Simpson's rule in ``ln n`` on :class:`FrequencyGrid` (2001 points over the ISO band:
-the body and wheel-hop resonances span ~100 points each; measured against adaptive ``quad`` in
-``tests/test_ride.py``). ``(i w I - A)^-1`` is applied through the eigenvectors of ``A`` (computed
+evaluated by Simpson's rule in ``s = ln n + n / n_k`` on :class:`FrequencyGrid` (:data:`DEFAULT_FREQUENCIES`
+points over the ISO band; measured against adaptive ``quad`` in ``tests/test_ride.py``): uniform in
+``ln n`` at the long wavelengths, where the resonances are, and uniform in ``n`` above the knee
+``n_k`` (:data:`GRID_KNEE`), where the rear wheel's lag ``exp(-i 2 pi n L)`` oscillates once per
+``1 / L`` cycles/m. ``(i w I - A)^-1`` is applied through the eigenvectors of ``A`` (computed
 once per bus), so a speed costs a few vector operations on the grid.
 """
 
@@ -31,13 +33,14 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+from scipy.special import lambertw
 
 from .bus import Bus, ParameterError
 from .models import get_model
 from .models.common import RoadInput, model_equations, output_rows, pack, unpack
 from .weighting import weighting_gain_squared
 
-__all__ = ["OUTPUTS", "LinearModel", "FrequencyGrid", "linear_function", "linear_model", "road_response",
+__all__ = ["OUTPUTS", "DEFAULT_FREQUENCIES", "GRID_KNEE", "LinearModel", "FrequencyGrid", "linear_function", "linear_model", "road_response",
            "mean_squares", "sweep", "comfort_function", "second_order"]
 
 #: The rows of ``q``: axle-point accelerations [m/s^2], suspension deflections [m], dynamic tyre
@@ -46,6 +49,16 @@ OUTPUTS = ("acceleration_front", "acceleration_rear", "deflection_front", "defle
            "tyre_load_front", "tyre_load_rear")
 #: Number of road inputs: height, its rate and acceleration under each wheel.
 N_INPUTS = 6
+#: Simpson points of the ride quadrature by default: the city bus's r.m.s. accelerations and
+#: deflections (12 seats, 1-30 m/s, halfcar and halfcar4) within 1.3e-7 of a 40 001-point
+#: grid (measured); the grid uniform in ln n alone needed 2001 points for 1.4e-7.
+DEFAULT_FREQUENCIES = 601
+#: The knee n_k [cycles/m] of the grid variable s = ln n + n / n_k. The error of the log grid
+#: came from the lag's oscillation at short wavelengths (2 pi L dn per point: 0.29 rad at 2.83
+#: cycles/m with 2001 points); measured at 501 points (city bus, halfcar / halfcar4): knee 0.05
+#: 2.5e-5 / 1.9e-4, 0.1 1.2e-6 / 4.9e-6, 0.2 1.5e-7 / 1.8e-7, 0.3 1.9e-7 / 2.6e-7, 0.5 and up worse
+#: at fewer points (401: 0.3 4.7e-7 / 6.5e-7, 1.0 2.6e-6 / 3.6e-6, none 1.3e-4 / 1.8e-4).
+GRID_KNEE = 0.3
 
 
 @functools.lru_cache(maxsize=None)
@@ -132,7 +145,8 @@ def linear_model(bus: Bus, model: str = "halfcar") -> LinearModel:
 
 @dataclass(frozen=True, eq=False)
 class FrequencyGrid:
-    """Spatial frequencies ``n`` [cycles/m] log-spaced over a band, with Simpson weights in ``ln n``.
+    """Spatial frequencies ``n`` [cycles/m] over a band, uniform in ``s = ln n + n / GRID_KNEE``,
+    with Simpson weights in ``s`` (module docstring).
 
     ``sum(weights * g(n)) ~ int_lo^hi g(n) dn`` (``points`` odd, at least 3).
     """
@@ -148,15 +162,18 @@ class FrequencyGrid:
         return self._delays[wheelbase]
 
     @classmethod
-    def over(cls, band: tuple, points: int = 2001) -> "FrequencyGrid":
+    def over(cls, band: tuple, points: int = DEFAULT_FREQUENCIES) -> "FrequencyGrid":
         if isinstance(points, bool) or not isinstance(points, int) or points < 3 or points % 2 == 0:
             raise ParameterError(f"ride.frequencies = {points!r} must be an odd whole number >= 3")
         lo, hi = band
-        u = np.linspace(math.log(lo), math.log(hi), points)
+        k = GRID_KNEE
+        s = np.linspace(math.log(lo) + lo / k, math.log(hi) + hi / k, points)
+        n = k * np.real(lambertw(np.exp(s) / k))  # the inverse of s = ln n + n / k
+        n = n - (np.log(n) + n / k - s) / (1 / n + 1 / k)  # one Newton step: n(s) to rounding
+        n[[0, -1]] = lo, hi
         simpson = np.ones(points)
         simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
-        n = np.exp(u)
-        return cls(n, simpson * (u[1] - u[0]) / 3.0 * n)
+        return cls(n, simpson * (s[1] - s[0]) / 3.0 / (1 / n + 1 / k))
 
 
 def road_response(lin: LinearModel, n, speed: float, rows=None, delay=None) -> np.ndarray:
@@ -244,7 +261,7 @@ def mean_squares(lin: LinearModel, grid: FrequencyGrid, psd: np.ndarray, speed: 
     return out
 
 
-#: Speeds per block of :func:`sweep` (a block holds ~ 8 x 8 x 2001 complex numbers).
+#: Speeds per block of :func:`sweep` (a block holds ~ 8 x 8 x 601 complex numbers).
 SWEEP_BLOCK = 8
 
 
@@ -367,7 +384,7 @@ def _frequency_terms(model_name: str) -> ca.Function:
 
 
 @functools.lru_cache(maxsize=None)
-def comfort_function(model_name: str, seats: int, band: tuple, frequencies: int = 2001) -> ca.Function:
+def comfort_function(model_name: str, seats: int, band: tuple, frequencies: int = DEFAULT_FREQUENCIES) -> ca.Function:
     """Spectral comfort as a differentiable CasADi function, for an optimiser.
 
     ``(p, v, w, gd, waviness) -> (weighted_rms, rms, sickness_rms, deflection_rms, tyre_load_rms)``:

@@ -173,7 +173,8 @@ def test_bench_ride_times_every_call_and_agrees_with_the_time_domain():
     assert result["goal"] == "one speed, every seat <= 1 ms after the build; a 40-speed sweep <= 40 ms"
     assert [c["model"] for c in result["cases"]] == ["halfcar", "halfcar4"]
     for case in result["cases"]:
-        assert set(case["median_ms"]) == {"build", "one speed", "one speed + axles", "40 speeds", "40 single calls"}
+        assert set(case["median_ms"]) == {"build", "one speed", "one speed, 2001 log", "one speed + axles", "40 speeds",
+                                          "40 single calls"}
         assert all(math.isfinite(v) and v > 0 for v in case["median_ms"].values())
         assert isinstance(case["pass"], bool)
     # the second period of a 60 m realisation against the spectral a_w (measured 9.3e-4)

@@ -27,7 +27,7 @@ ROUTE = Route.single(Iso8608Road(length=200.0, road_class="C"))
 DESIGN = ("k_front", "k_rear", "c_front", "c_rear")
 
 
-def _numpy(bus, model, speed, fractions, points=2001, gd=256e-6):
+def _numpy(bus, model, speed, fractions, points=601, gd=256e-6):
     grid = FrequencyGrid.over(DEFAULT_BAND, points)
     return mean_squares(linear_model(bus, model), grid, gd * (grid.n / 0.1) ** -2.0, speed, fractions)
 
@@ -57,7 +57,7 @@ def test_the_comfort_functions_axle_rows_match_numpy_and_central_differences(mod
 
 
 def test_the_nlp_rows_and_their_gradients_against_numpy_and_central_differences():
-    """halfcar4, damping free, travel and tyre rows: every row of the NLP (501 points) equals the
+    """halfcar4, damping free, travel and tyre rows: every row of the NLP (301 points) equals the
     numpy spectral path (eigenvectors, complex arithmetic) and its Jacobian central differences of it."""
     settings = OptimizeSettings(objective="ride", free_damping=True, dynamic_tyre_load_max=0.5, no_lift_off=True,
                                 scan_points=2, scan_points_damping=1, starts=1)
@@ -72,7 +72,7 @@ def test_the_nlp_rows_and_their_gradients_against_numpy_and_central_differences(
 
     def numpy_rows(design):
         bus = BUS.replace(**dict(zip(DESIGN, design)))
-        ms = _numpy(bus, "halfcar4", 12.0, np.array([-2.2, 8.8]) / BUS.wheelbase, points=501)
+        ms = _numpy(bus, "halfcar4", 12.0, np.array([-2.2, 8.8]) / BUS.wheelbase, points=301)
         sd, sf = np.sqrt(ms["deflection2"]), np.sqrt(ms["tyre_load2"])
         return np.concatenate([np.sqrt(ms["aw2"]), 3 * sd / 0.08,
                                [3 * sf[0] / loads[0] / 0.5, 3 * sf[0] / loads[0], 3 * sf[1] / loads[1] / 0.5,
@@ -94,9 +94,9 @@ def test_the_nlp_rows_and_their_gradients_against_numpy_and_central_differences(
 
 def test_the_ride_optimum_is_the_minimum_of_a_brute_force_grid():
     """Springs fixed, dampers free: a_w at 15 m/s on class C has an interior minimum in
-    (c_front, c_rear). A 13 x 13 grid of the worst of the three default seats (2001 points,
+    (c_front, c_rear). A 13 x 13 grid of the worst of the three default seats (601 points,
     numpy) is nowhere below the NLP's optimum, its best point lies next to it, and a fine
-    grid of +-2 % around the optimum is nowhere below it either (the NLP ran on 501 points)."""
+    grid of +-2 % around the optimum is nowhere below it either (the NLP ran on 301 points)."""
     settings = OptimizeSettings(objective="ride", free_damping=True, k_front_bounds=(BUS.k_front, BUS.k_front),
                                 k_rear_bounds=(BUS.k_rear, BUS.k_rear), c_front_bounds=(1000.0, 60000.0),
                                 c_rear_bounds=(1000.0, 60000.0), travel_max=None, scan_points_damping=5, starts=2)

@@ -37,7 +37,7 @@ from ..models.common import pack, unpack
 from ..ride import RIDE_LIMIT, ride_road
 from ..roughness import CLASSES
 from ..simulate import seat_name
-from ..spectral import FrequencyGrid, comfort_function, linear_model, mean_squares
+from ..spectral import DEFAULT_FREQUENCIES, FrequencyGrid, comfort_function, linear_model, mean_squares
 from ..speed_limit import road_names
 from ..validation import check_on_body
 from .nlp import IPOPT_OK, Solver
@@ -49,8 +49,8 @@ __all__ = ["RIDE_KINDS", "REPORT_FREQUENCIES", "RideProblem", "RideRun"]
 
 #: Entry kinds of the spectral rows (values: the worst scenario's).
 RIDE_KINDS = ("ride-comfort", "ride-travel", "ride-tyre-load", "ride-lift-off")
-#: Simpson points of every reported value (r.m.s. within 1.4e-7 of a 40 001-point grid, measured).
-REPORT_FREQUENCIES = 2001
+#: Simpson points of every reported value (r.m.s. within 1.3e-7 of a 40 001-point grid, measured).
+REPORT_FREQUENCIES = DEFAULT_FREQUENCIES
 
 
 class RideProblem(Problem):

@@ -227,8 +227,9 @@ class OptimizeSettings:
         stationary standard deviations (default 3: 3 sigma, exceeded 0.27 % of the time by a
         Gaussian response; 1 bounds the r.m.s.).
     ride_frequencies : int
-        ``ride``: Simpson points of the NLP's quadrature (odd; default 501: r.m.s. within 4e-5 of a
-        40 001-point grid on the city bus, measured); the reported values use 2001 (1.4e-7).
+        ``ride``: Simpson points of the NLP's quadrature (odd; default 301: r.m.s. within 2.1e-6 of a
+        40 001-point grid on the city bus, measured); the reported values use 601 (1.3e-7,
+        :data:`busopt.spectral.DEFAULT_FREQUENCIES`).
     """
 
     objective: str = "peak"
@@ -261,7 +262,7 @@ class OptimizeSettings:
     speed_limit: SpeedLimitSettings = SpeedLimitSettings()
     ride_classes: tuple | None = None
     ride_sigmas: float = 3.0
-    ride_frequencies: int = 501
+    ride_frequencies: int = 301
 
     def __post_init__(self):
         s = "optimize"
