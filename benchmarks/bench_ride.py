@@ -26,10 +26,16 @@ Methods (one process, ``time.perf_counter``, median of warm runs in interleaved 
     period is the steady state the spectral value describes), at 12 m/s: 2 x 60 m (``--quick``) or
     2 x 100 m (longer roads cost minutes in the time domain: README, "Ride on random roads").
 
+``ride NLP``
+    One IPOPT start of ``[optimize] objective = "ride"`` (:class:`busopt.optimize.ride_design.RideRun`,
+    halfcar, class C, 10 and 15 m/s, stiffness free, default constraints) from k = 300 / 400 kN/m,
+    after the NLP's build (timed apart): wall time, IPOPT iterations, time in ``jac_g``.
+
 Accuracy: the time-domain a_w over the second period against the spectral a_w at the three
 default seats (the line-sum quadrature and the transient's residue; ``tests/test_ride.py``).
 
-Goals (issue 15): one speed, every seat, <= 1 ms after the build; a 40-speed sweep <= 40 ms.
+Goals (issue 15): one speed, every seat, <= 1 ms after the build; a 40-speed sweep <= 40 ms; the
+ride NLP <= 0.2 s.
 
 Usage::
 
@@ -62,7 +68,7 @@ from busopt.simulate import simulate  # noqa: E402
 from busopt.spectral import DEFAULT_FREQUENCIES, FrequencyGrid, linear_model, mean_squares, sweep  # noqa: E402
 from baseline import time_interleaved  # noqa: E402
 
-GOAL = "one speed, every seat <= 1 ms after the build; a 40-speed sweep <= 40 ms"
+GOAL = "one speed, every seat <= 1 ms after the build; a 40-speed sweep <= 40 ms; the ride NLP <= 0.2 s"
 GOAL_ONE_MS, GOAL_SWEEP_MS = 1.0, 40.0
 SPEED, FREQUENCIES, SEATS = 12.0, DEFAULT_FREQUENCIES, 12
 
@@ -110,6 +116,22 @@ def _time_domain(bus: Bus, length: float) -> tuple:
     return min(times), max(errors)
 
 
+def _ride_nlp(bus: Bus) -> dict:
+    """The ride NLP: build once, then one start (three times: median)."""
+    from busopt.optimize import OptimizeSettings
+    from busopt.optimize.design import OptimizeInputs
+    from busopt.optimize.ride_design import RideRun
+    route = Route.single(Iso8608Road(length=200.0, road_class="C"))
+    inputs = OptimizeInputs(bus, (route,), (10.0, 15.0))
+    run, build = _timed(lambda: RideRun(inputs, OptimizeSettings(objective="ride"), lambda m: None))
+    design = run.p.full_design([3e5, 4e5])
+    starts = [_timed(lambda: run.run_start("bench", design)) for _ in range(3)]
+    stats = run.nlp.stats()
+    return {"build_seconds": build, "seconds": statistics.median(t for _, t in starts),
+            "iterations": starts[0][0]["iterations"], "status": starts[0][0]["status"],
+            "jac_g_seconds": stats["t_wall_nlp_jac_g"], "jac_g_calls": stats["n_call_nlp_jac_g"]}
+
+
 def _cpu_ms(fn, seconds: float) -> float:
     """Mean CPU time [ms] of ``fn`` over about ``seconds`` of CPU (this process's share of a loaded
     machine does not enter it: the figure an idle machine would show, roughly)."""
@@ -143,6 +165,7 @@ def run(quick: bool = False) -> dict:
     seconds, error = _time_domain(bus, length)
     one = cases[0]["median_ms"]["one speed"]
     return {"goal": GOAL, "frequencies": FREQUENCIES, "seats": SEATS, "speed": SPEED, "cases": cases,
+            "ride_nlp": _ride_nlp(bus),
             "time_domain": {"length": 2 * length, "seconds": seconds, "worst_rel_aw_difference": error,
                             "ratio_to_one_speed": seconds / (one * 1e-3)}}
 
@@ -160,6 +183,9 @@ def main(argv=None) -> int:
     for case in result["cases"]:
         cells = ", ".join(f"{k} {v:.3g} ms (CPU {case['cpu_ms'][k]:.3g})" for k, v in case["median_ms"].items())
         print(f"{case['model']}: {cells} -> {'pass' if case['pass'] else 'FAIL'}")
+    nlp = result["ride_nlp"]
+    print(f"ride NLP: build {nlp['build_seconds']:.2f} s, one start {nlp['seconds']:.3f} s ({nlp['iterations']} "
+          f"iterations, {nlp['status']}; jac_g {1e3 * nlp['jac_g_seconds'] / max(nlp['jac_g_calls'], 1):.1f} ms a call)")
     td = result["time_domain"]
     print(f"time domain, {td['length']:g} m at {SPEED:g} m/s: {td['seconds']:.2f} s "
           f"({td['ratio_to_one_speed']:.3g}x one spectral speed), a_w within {td['worst_rel_aw_difference']:.2g}")

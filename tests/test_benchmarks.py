@@ -170,7 +170,10 @@ def test_bench_stacked_stack_is_at_least_as_accurate_as_one_at_a_time(bench_stac
 
 def test_bench_ride_times_every_call_and_agrees_with_the_time_domain():
     result = run_benchmark_quick("bench_ride.py")
-    assert result["goal"] == "one speed, every seat <= 1 ms after the build; a 40-speed sweep <= 40 ms"
+    assert result["goal"] == ("one speed, every seat <= 1 ms after the build; a 40-speed sweep <= 40 ms; "
+                              "the ride NLP <= 0.2 s")
+    nlp = result["ride_nlp"]
+    assert nlp["status"] == "Solve_Succeeded" and nlp["iterations"] > 0 and 0 < nlp["seconds"] < 60
     assert [c["model"] for c in result["cases"]] == ["halfcar", "halfcar4"]
     for case in result["cases"]:
         assert set(case["median_ms"]) == {"build", "one speed", "one speed, 2001 log", "one speed + axles", "40 speeds",
