@@ -310,7 +310,7 @@ def test_sag_limits_that_exclude_the_stiffness_bounds_are_a_parameter_error():
         ({"k_front_bounds": [1e5]}, "optimize.k_front_bounds must be [lower, upper] in N/m"),
         ({"sag_bounds": [0.3, 0.1]}, "optimize.sag_bounds: lower 0.3 > upper 0.1"),
         ({"travel_max": 0}, "optimize.travel_max = 0 m must be > 0"),
-        ({"objective": "fast"}, "optimize.objective = 'fast'; allowed values are peak, comfort, max-speed-limit"),
+        ({"objective": "fast"}, "optimize.objective = 'fast'; allowed values are peak, comfort, max-speed-limit, ride"),
         ({"stiffness": 1}, "unknown key optimize.stiffness; allowed keys are"),
         ({"scan_points": 1}, "optimize.scan_points = 1 must be a whole number >= 2"),
         ({"free_damping": "yes"}, "optimize.free_damping = 'yes' must be true or false"),

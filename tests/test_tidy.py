@@ -34,7 +34,8 @@ RESULT_KEYS = ["success", "status", "message", "objective_name", "objective_text
 #: The keys of the former ``details`` dict, in its order.
 DETAIL_KEYS = ["objective_text", "objective_unit", "iterations", "iterations_all_starts", "start_won", "starts",
                "scan", "comparisons", "scenarios", "objective_kmh", "speed_limits", "landscape", "histories",
-               "tyres"]  # tyres: a model with tyres only (None here; result.json then has no "tyres")
+               "tyres", "ride"]  # tyres: a model with tyres only (None here; result.json then has no "tyres");
+# ride: objective = "ride" only (None here, and no "ride" in result.json)
 
 
 def _has_tuple(value) -> bool:
@@ -68,6 +69,7 @@ def test_design_details_are_a_frozen_typed_dataclass(design):
     assert data["objective_unit"] == "m/s^2" and data["start_won"] == design.details.start_won
     assert data["objective_kmh"] is None and data["speed_limits"] is None  # peak objective
     assert data["tyres"] is None  # no tyres on this model
+    assert data["ride"] is None and "ride" not in design.to_dict()
     # A deep copy: changing it leaves the result as it was.
     data["starts"].clear()
     assert details.starts and details.to_dict()["starts"]
