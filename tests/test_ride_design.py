@@ -160,3 +160,10 @@ def test_busopt_optimize_ride_bad_input_is_one_line_exit_2(tmp_path, text, fragm
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.strip().splitlines() == [proc.stderr.strip()] and fragment in proc.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_post_optimal_sensitivity_refuses_the_ride_objective_in_one_line():
+    from busopt.bus import ParameterError
+    from busopt.optimize.post_optimal import PostOptimal
+    with pytest.raises(ParameterError, match="supports optimize.objective = peak or comfort, not ride$"):
+        PostOptimal(OptimizeInputs(BUS, (ROUTE,), (12.0,)), OptimizeSettings(objective="ride"), [1, 1, 1, 1])

@@ -69,8 +69,9 @@ class PostOptimal:
     """
 
     def __init__(self, inputs, settings, design):
-        if settings.objective == "max-speed-limit":
-            raise ParameterError("post-optimal sensitivity supports optimize.objective = peak or comfort, not max-speed-limit")
+        if settings.objective in ("max-speed-limit", "ride"):
+            raise ParameterError("post-optimal sensitivity supports optimize.objective = peak or comfort, "
+                                 f"not {settings.objective}")
         refuse_road_holding(settings, "post-optimal sensitivity")  # its parametric rows have no tyres
         self.run = Run(inputs, settings, lambda message: None)
         self.p, self.solver = self.run.p, self.run.solver
