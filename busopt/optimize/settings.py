@@ -229,7 +229,10 @@ class OptimizeSettings:
     ride_frequencies : int
         ``ride``: Simpson points of the NLP's quadrature (odd; default 301: r.m.s. within 2.1e-6 of a
         40 001-point grid on the city bus, measured); the reported values use 601 (1.3e-7,
-        :data:`busopt.spectral.DEFAULT_FREQUENCIES`).
+        :data:`busopt.spectral.DEFAULT_FREQUENCIES`). Where two seats are both worst the objective
+        has a kink and the quadrature error moves the optimum to first order: city bus, dampers
+        free, class C at 8/12/16 m/s, the optimum of 301 points reports 2.7e-6 above that of 601,
+        of 201 points 2.6e-4 above (IPOPT 1.18 s, 0.74 s and 1.80 s; measured).
     """
 
     objective: str = "peak"
