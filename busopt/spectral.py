@@ -17,9 +17,11 @@ Mean squares: with the one-sided road PSD ``Gd(n)`` [m^3] and ``S(f) df = Gd(n) 
 
     E[q^2] = int |W(n v)|^2 |H_q(n)|^2 Gd(n) dn       (W = 1, Wk or Wf of ISO 2631-1),
 
-evaluated by Simpson's rule in ``ln n`` on :class:`FrequencyGrid` (2001 points over the ISO band:
-the body and wheel-hop resonances span ~100 points each; measured against adaptive ``quad`` in
-``tests/test_ride.py``). ``(i w I - A)^-1`` is applied through the eigenvectors of ``A`` (computed
+evaluated by Simpson's rule in ``s = ln n + n / n_k`` on :class:`FrequencyGrid` (:data:`DEFAULT_FREQUENCIES`
+points over the ISO band; measured against adaptive ``quad`` in ``tests/test_ride.py``): uniform in
+``ln n`` at the long wavelengths, where the resonances are, and uniform in ``n`` above the knee
+``n_k`` (:data:`GRID_KNEE`), where the rear wheel's lag ``exp(-i 2 pi n L)`` oscillates once per
+``1 / L`` cycles/m. ``(i w I - A)^-1`` is applied through the eigenvectors of ``A`` (computed
 once per bus), so a speed costs a few vector operations on the grid.
 """
 
@@ -31,14 +33,15 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+from scipy.special import lambertw
 
 from .bus import Bus, ParameterError
 from .models import get_model
 from .models.common import RoadInput, model_equations, output_rows, pack, unpack
 from .weighting import weighting_gain_squared
 
-__all__ = ["OUTPUTS", "LinearModel", "FrequencyGrid", "linear_function", "linear_model", "road_response",
-           "mean_squares", "sweep", "comfort_function"]
+__all__ = ["OUTPUTS", "DEFAULT_FREQUENCIES", "GRID_KNEE", "LinearModel", "FrequencyGrid", "linear_function", "linear_model", "road_response",
+           "mean_squares", "sweep", "comfort_function", "second_order"]
 
 #: The rows of ``q``: axle-point accelerations [m/s^2], suspension deflections [m], dynamic tyre
 #: loads [N] (zero rows for a model without tyres, see :attr:`LinearModel.has_tyres`).
@@ -46,6 +49,16 @@ OUTPUTS = ("acceleration_front", "acceleration_rear", "deflection_front", "defle
            "tyre_load_front", "tyre_load_rear")
 #: Number of road inputs: height, its rate and acceleration under each wheel.
 N_INPUTS = 6
+#: Simpson points of the ride quadrature by default: the city bus's r.m.s. accelerations and
+#: deflections (12 seats, 1-30 m/s, halfcar and halfcar4) within 1.3e-7 of a 40 001-point
+#: grid (measured); the grid uniform in ln n alone needed 2001 points for 1.4e-7.
+DEFAULT_FREQUENCIES = 601
+#: The knee n_k [cycles/m] of the grid variable s = ln n + n / n_k. The error of the log grid
+#: came from the lag's oscillation at short wavelengths (2 pi L dn per point: 0.29 rad at 2.83
+#: cycles/m with 2001 points); measured at 501 points (city bus, halfcar / halfcar4): knee 0.05
+#: 2.5e-5 / 1.9e-4, 0.1 1.2e-6 / 4.9e-6, 0.2 1.5e-7 / 1.8e-7, 0.3 1.9e-7 / 2.6e-7, 0.5 and up worse
+#: at fewer points (401: 0.3 4.7e-7 / 6.5e-7, 1.0 2.6e-6 / 3.6e-6, none 1.3e-4 / 1.8e-4).
+GRID_KNEE = 0.3
 
 
 @functools.lru_cache(maxsize=None)
@@ -132,7 +145,8 @@ def linear_model(bus: Bus, model: str = "halfcar") -> LinearModel:
 
 @dataclass(frozen=True, eq=False)
 class FrequencyGrid:
-    """Spatial frequencies ``n`` [cycles/m] log-spaced over a band, with Simpson weights in ``ln n``.
+    """Spatial frequencies ``n`` [cycles/m] over a band, uniform in ``s = ln n + n / GRID_KNEE``,
+    with Simpson weights in ``s`` (module docstring).
 
     ``sum(weights * g(n)) ~ int_lo^hi g(n) dn`` (``points`` odd, at least 3).
     """
@@ -148,15 +162,18 @@ class FrequencyGrid:
         return self._delays[wheelbase]
 
     @classmethod
-    def over(cls, band: tuple, points: int = 2001) -> "FrequencyGrid":
+    def over(cls, band: tuple, points: int = DEFAULT_FREQUENCIES) -> "FrequencyGrid":
         if isinstance(points, bool) or not isinstance(points, int) or points < 3 or points % 2 == 0:
             raise ParameterError(f"ride.frequencies = {points!r} must be an odd whole number >= 3")
         lo, hi = band
-        u = np.linspace(math.log(lo), math.log(hi), points)
+        k = GRID_KNEE
+        s = np.linspace(math.log(lo) + lo / k, math.log(hi) + hi / k, points)
+        n = k * np.real(lambertw(np.exp(s) / k))  # the inverse of s = ln n + n / k
+        n = n - (np.log(n) + n / k - s) / (1 / n + 1 / k)  # one Newton step: n(s) to rounding
+        n[[0, -1]] = lo, hi
         simpson = np.ones(points)
         simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
-        n = np.exp(u)
-        return cls(n, simpson * (u[1] - u[0]) / 3.0 * n)
+        return cls(n, simpson * (s[1] - s[0]) / 3.0 / (1 / n + 1 / k))
 
 
 def road_response(lin: LinearModel, n, speed: float, rows=None, delay=None) -> np.ndarray:
@@ -244,7 +261,7 @@ def mean_squares(lin: LinearModel, grid: FrequencyGrid, psd: np.ndarray, speed: 
     return out
 
 
-#: Speeds per block of :func:`sweep` (a block holds ~ 8 x 8 x 2001 complex numbers).
+#: Speeds per block of :func:`sweep` (a block holds ~ 8 x 8 x 601 complex numbers).
 SWEEP_BLOCK = 8
 
 
@@ -279,34 +296,106 @@ def sweep(lin: LinearModel, grid: FrequencyGrid, psd: np.ndarray, speeds, seat_f
     return {"a2": out[..., 0], "aw2": out[..., 1], "awf2": out[..., 2]}
 
 
+def second_order(model_name: str) -> bool:
+    """Whether the model's ``A`` is ``[[0, I], [A_k, A_c]]`` at every parameter value (positions, then
+    their rates: ``halfcar``, ``halfcar4``), checked on its symbolic Jacobian."""
+    A = linear_function(model_name)(ca.SX.sym("p", len(get_model(model_name).parameters)))[0]
+    nx, m = A.shape[0], A.shape[0] // 2
+    if nx % 2 or not A[:m, :].is_constant():
+        return False
+    return bool(np.array_equal(np.array(ca.evalf(A[:m, :])), np.hstack([np.zeros((m, m)), np.eye(m)])))
+
+
+def _complex_solve(Gr, Gi, cr, ci) -> tuple:
+    """``z = G^-1 c`` for a complex ``m x m`` matrix ``G = Gr + i Gi`` (SX, real and imaginary parts)
+    by Gaussian elimination without pivoting, in scalars.
+
+    Without pivoting because every pivot of the models' ``-A_k - w^2 I - i w A_c`` is nonzero: its
+    diagonal is ``k_jj / m_jj - w^2 + i w c_jj / m_jj`` of a mass with positive spring and damper
+    (real part ``> 0`` at ``w = 0``, imaginary part ``> 0`` beyond), and the elimination keeps the
+    system's physical couplings small against the diagonal (checked against numpy's pivoted
+    complex solve through the eigenvectors to 1e-10, ``tests/test_ride.py``). A quarter of the
+    instructions of ``ca.solve`` on the real 2m system (halfcar 86 instead of 206, halfcar4 508
+    instead of 1324).
+    """
+    m = Gr.shape[0]
+    ar = [[Gr[i, j] for j in range(m)] for i in range(m)]
+    ai = [[Gi[i, j] for j in range(m)] for i in range(m)]
+    br, bi = [cr[i] for i in range(m)], [ci[i] for i in range(m)]
+
+    def divide(xr, xi, yr, yi):
+        d = yr * yr + yi * yi
+        return (xr * yr + xi * yi) / d, (xi * yr - xr * yi) / d
+
+    for k in range(m):
+        for i in range(k + 1, m):
+            fr, fi = divide(ar[i][k], ai[i][k], ar[k][k], ai[k][k])
+            for j in range(k + 1, m):
+                ar[i][j], ai[i][j] = (ar[i][j] - (fr * ar[k][j] - fi * ai[k][j]),
+                                      ai[i][j] - (fr * ai[k][j] + fi * ar[k][j]))
+            br[i], bi[i] = br[i] - (fr * br[k] - fi * bi[k]), bi[i] - (fr * bi[k] + fi * br[k])
+    zr, zi = [0] * m, [0] * m
+    for i in reversed(range(m)):
+        sr, si = br[i], bi[i]
+        for j in range(i + 1, m):
+            sr, si = sr - (ar[i][j] * zr[j] - ai[i][j] * zi[j]), si - (ar[i][j] * zi[j] + ai[i][j] * zr[j])
+        zr[i], zi[i] = divide(sr, si, ar[i][i], ai[i][i])
+    return ca.vertcat(*zr), ca.vertcat(*zi)
+
+
+def _resolvent(A, b_re, b_im, w, reduced: bool) -> tuple:
+    """Real and imaginary parts of ``x = (i w I - A)^-1 b`` (SX).
+
+    ``reduced`` (:func:`second_order`): with ``x = [x1; x2]``, ``x2 = i w x1 - b1`` and
+    ``(-A_k - w^2 I - i w A_c) x1 = b2 + (i w I - A_c) b1``, an m x m complex system for the m
+    positions (:func:`_complex_solve`) instead of ``ca.solve`` on the real 2 nx = 4m system
+    (instructions per frequency with the output rows: halfcar 1221 before, halfcar4 7617).
+    """
+    nx = A.shape[0]
+    if not reduced:
+        eye = ca.SX.eye(nx)
+        x = ca.solve(ca.blockcat([[-A, -w * eye], [w * eye, -A]]), ca.vertcat(b_re, b_im))
+        return x[:nx], x[nx:]
+    m = nx // 2
+    Ak, Ac = A[m:, :m], A[m:, m:]
+    b1r, b1i, b2r, b2i = b_re[:m], b_im[:m], b_re[m:], b_im[m:]
+    x1r, x1i = _complex_solve(-Ak - w * w * ca.SX.eye(m), -w * Ac,
+                              b2r - w * b1i - Ac @ b1r, b2i + w * b1r - Ac @ b1i)
+    return ca.vertcat(x1r, -w * x1i - b1r), ca.vertcat(x1i, w * x1r - b1i)
+
+
+@functools.lru_cache(maxsize=None)
 def _frequency_terms(model_name: str) -> ca.Function:
-    """One frequency in real arithmetic: ``(A, B, C2, D2, n, v, L) -> [|H_A|^2; Re(H_A conj H_B); |H_B|^2]``
-    of the two axle-point accelerations (``C2``, ``D2``: their rows)."""
-    nx = len(get_model(model_name).states)
-    A, B = ca.SX.sym("A", nx, nx), ca.SX.sym("B", nx, N_INPUTS)
-    C, D = ca.SX.sym("C", 2, nx), ca.SX.sym("D", 2, N_INPUTS)
+    """One frequency in real arithmetic: ``(A, B, C, D, n, v, L) -> terms`` (7 x 1): ``|H_A|^2``,
+    ``Re(H_A conj H_B)``, ``|H_B|^2`` of the two axle-point accelerations, then ``|H_q|^2`` of the
+    deflections and tyre loads (rows 2-5 of :data:`OUTPUTS`); ``A, B, C, D`` with the sparsity of
+    :func:`linear_function`'s outputs (the structural zeros cost nothing)."""
+    lf = linear_function(model_name)
+    A, B, C, D = (ca.SX.sym(name, lf.sparsity_out(i)) for i, name in enumerate("ABCD"))
     n, v, L = ca.SX.sym("n"), ca.SX.sym("v"), ca.SX.sym("L")
     w, c, s = 2 * ca.pi * n * v, ca.cos(2 * ca.pi * n * L), ca.sin(2 * ca.pi * n * L)
     u_re = ca.vertcat(1, 0, -w * w, c, w * s, -w * w * c)  # u = [1, i w, -w^2] (1, e), e = c - i s
     u_im = ca.vertcat(0, w, 0, -s, w * c, w * w * s)
-    eye = ca.SX.eye(nx)
-    x = ca.solve(ca.blockcat([[-A, -w * eye], [w * eye, -A]]), ca.vertcat(B @ u_re, B @ u_im))
-    re, im = C @ x[:nx] + D @ u_re, C @ x[nx:] + D @ u_im
-    terms = ca.vertcat(re[0] ** 2 + im[0] ** 2, re[0] * re[1] + im[0] * im[1], re[1] ** 2 + im[1] ** 2)
+    x_re, x_im = _resolvent(A, B @ u_re, B @ u_im, w, second_order(model_name))
+    re, im = C @ x_re + D @ u_re, C @ x_im + D @ u_im
+    terms = ca.vertcat(re[0] ** 2 + im[0] ** 2, re[0] * re[1] + im[0] * im[1], re[1] ** 2 + im[1] ** 2,
+                       re[2:] ** 2 + im[2:] ** 2)
     return ca.Function("frequency_terms", [A, B, C, D, n, v, L], [terms])
 
 
 @functools.lru_cache(maxsize=None)
-def comfort_function(model_name: str, seats: int, band: tuple, frequencies: int = 2001) -> ca.Function:
+def comfort_function(model_name: str, seats: int, band: tuple, frequencies: int = DEFAULT_FREQUENCIES) -> ca.Function:
     """Spectral comfort as a differentiable CasADi function, for an optimiser.
 
-    ``(p, v, w, gd, waviness) -> (weighted_rms, rms, sickness_rms)``, each ``seats x 1`` [m/s^2]:
+    ``(p, v, w, gd, waviness) -> (weighted_rms, rms, sickness_rms, deflection_rms, tyre_load_rms)``:
     the stationary a_w (Wk), unweighted r.m.s. and Wf-weighted r.m.s. at body points ``w = x_seat
-    / L`` (``seats x 1``) for the model's parameter vector ``p`` (:func:`busopt.models.common.pack`)
-    at speed ``v`` [m/s] on an ISO 8608 road of roughness ``gd`` [m^3] and ``waviness`` over
-    ``band`` [cycles/m]. The same equations and quadrature as :func:`mean_squares`, in real
-    arithmetic: the resolvent by ``ca.solve`` of the real 2 nx system per frequency, mapped over
-    the grid. Built once per (model, seats, band, frequencies).
+    / L`` (``seats x 1``) [m/s^2], and the r.m.s. suspension deflection [m] and dynamic tyre load
+    [N] of the front and the rear axle (``2 x 1``; zeros for a model without tyres) for the model's
+    parameter vector ``p`` (:func:`busopt.models.common.pack`) at speed ``v`` [m/s] on an ISO 8608
+    road of roughness ``gd`` [m^3] and ``waviness`` over ``band`` [cycles/m]. The same equations
+    and quadrature as :func:`mean_squares`, in real arithmetic: the resolvent by ``ca.solve`` of a
+    real system per frequency (:func:`_resolvent`), mapped over the grid. Built once per (model,
+    seats, band, frequencies).
     """
     model = get_model(model_name)
     grid = FrequencyGrid.over(tuple(band), frequencies)
@@ -316,12 +405,16 @@ def comfort_function(model_name: str, seats: int, band: tuple, frequencies: int 
     A, B, C, D = linear_function(model_name)(p)
     L = unpack(model, p).cg_to_front_axle + unpack(model, p).cg_to_rear_axle
     n = ca.DM(grid.n).T
-    terms = _frequency_terms(model_name).map(frequencies)(A, B, C[:2, :], D[:2, :], n, v, L)  # 3 x F
+    terms = _frequency_terms(model_name).map(frequencies)(A, B, C, D, n, v, L)  # 7 x F
     weighted = ca.DM(grid.weights).T * gd * (n / 0.1) ** (-wav)
     f = n * v
     kinds = ca.vertcat(weighted, weighted * weighting_gain_squared("Wk", f), weighted * weighting_gain_squared("Wf", f))
-    P = terms @ kinds.T  # 3 cross terms x 3 kinds
+    P = terms[:3, :] @ kinds.T  # 3 cross terms x 3 kinds
     mix = ca.horzcat((1 - w) ** 2, 2 * w * (1 - w), w * w)  # seats x 3
-    out = [ca.sqrt(mix @ P[:, k]) for k in (1, 0, 2)]
+    axles = terms[3:, :] @ weighted.T  # deflections, tyre loads (mean squares)
+    # sqrt(0) has no derivative: a model without tyres reports exact zeros instead
+    tyres = ca.sqrt(axles[2:]) if "tyre_force_front" in output_rows(model) else ca.MX.zeros(2, 1)
+    out = [ca.sqrt(mix @ P[:, k]) for k in (1, 0, 2)] + [ca.sqrt(axles[:2]), tyres]
     return ca.Function(f"spectral_comfort_{model_name}", [p, v, w, gd, wav], out,
-                       ["p", "v", "w", "gd", "waviness"], ["weighted_rms", "rms", "sickness_rms"])
+                       ["p", "v", "w", "gd", "waviness"],
+                       ["weighted_rms", "rms", "sickness_rms", "deflection_rms", "tyre_load_rms"])
