@@ -59,6 +59,13 @@ def build_parser() -> argparse.ArgumentParser:
     command("loads", "loads", "static axle loads under longitudinal acceleration (paper Eq. 5, Fig. 2)")
     humps = command("humps", "humps", "speed limits over the catalogue of standard humps and tables (--list: the catalogue)")
     humps.add_argument("--list", action="store_true", help="print the catalogue of standard humps and exit")
+    sweep = command("sweep", "sweep", "the [sweep] rows (grids or samples of bus fields and speed) in process or on "
+                                      "a Dask cluster, into a resumable Parquet store")
+    sweep.add_argument("--workers", type=int, metavar="N", help="start a dask LocalCluster of N worker processes")
+    sweep.add_argument("--scheduler", metavar="ADDRESS", help="use a running Dask scheduler (tcp://host:8786)")
+    sweep.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+                       help="seconds to wait for --scheduler (default 10)")
+    sweep.add_argument("--resume", action="store_true", help="continue the store at --out DIR (same config)")
     return parser
 
 

@@ -30,6 +30,7 @@ from .validation import check_keys, check_on_body, number
 from .validity import check_speed
 from .speed_limit_settings import SpeedLimitSettings
 from .sensitivity.settings import SensitivitySettings
+from .sweep.spec import SweepSpec
 
 __all__ = ["ConfigError", "RunConfig", "load_config", "parse_route", "parse_override", "apply_overrides",
            "DEFAULT_ROAD", "DEFAULT_COMPARISONS", "PAPER_REAR_SEAT_CLAIM",
@@ -60,7 +61,7 @@ DEFAULT_COMPARISONS = (
 )
 #: Every top-level table a config may hold; every command accepts all of them.
 SECTIONS = ("bus", "seats", "road", "roads", "run", "comfort", "speed_limit", "optimize", "humps",
-            "sensitivity", "ride")
+            "sensitivity", "ride", "sweep")
 
 _FEATURES = {
     "cosine-section": (CosineSection, {"amplitude", "wavelength", "periods"}),
@@ -114,6 +115,8 @@ class RunConfig:
         How reports name the bus: its preset, ``" (edited)"`` after it when ``[bus]`` changes fields.
     ride : RideSettings or None
         The ``[ride]`` section of ``busopt ride``, checked (defaults when absent).
+    sweep : SweepSpec or None
+        The ``[sweep]`` section of ``busopt sweep``, checked; None when absent.
     """
 
     bus: Bus = field(default_factory=Bus.yutong_zk6105)
@@ -132,6 +135,7 @@ class RunConfig:
     humps: HumpSettings | None = None
     bus_name: str = "yutong-zk6105"
     ride: RideSettings | None = None
+    sweep: SweepSpec | None = None
 
     @property
     def seat_positions(self) -> tuple:
@@ -322,7 +326,15 @@ def load_config(path=None, *, overrides=()) -> RunConfig:
     humps = HumpSettings.from_table(data.get("humps"))
     return RunConfig(bus, seats, routes[0], routes, model, speeds, tail, options, criterion, extra,
                      speed_limit, optimize, sensitivity, humps, _bus_name(data.get("bus", {})),
-                     RideSettings.from_table(data.get("ride")))
+                     RideSettings.from_table(data.get("ride")), _sweep(data.get("sweep"), base_dir))
+
+
+def _sweep(table, base_dir: Path):
+    """``[sweep]`` (None without it); its errors are the file's."""
+    try:
+        return SweepSpec.from_table(table, base_dir)
+    except ParameterError as err:
+        raise ConfigError(str(err)) from None
 
 
 def _read(path: Path) -> dict:

@@ -121,6 +121,9 @@ PLOTTING = sorted(p.name for p in PACKAGE.glob("plotting*.py"))
 assert {"plotting.py", "plotting_design.py"} <= set(PLOTTING), PLOTTING  # the glob found the package
 #: The layers above the computation: they may read configs, write files, draw and print.
 OUTER = {"cli.py", "config.py", "outputs.py", "interrupt.py", *PLOTTING}
+#: Outer modules inside packages: the sweep's results store is its outputs.py (it writes the chunks
+#: as the engine returns them, so that a killed sweep keeps what it finished).
+OUTER_IN_PACKAGES = {Path("sweep/store.py")}
 FORBIDDEN_IMPORTS = (*(f"busopt.{name[:-3]}" for name in PLOTTING), "busopt.commands",
                      "busopt.cli", "busopt.config", "busopt.outputs", "matplotlib")
 
@@ -128,7 +131,7 @@ FORBIDDEN_IMPORTS = (*(f"busopt.{name[:-3]}" for name in PLOTTING), "busopt.comm
 def _computation_modules():
     for path in sorted(PACKAGE.rglob("*.py")):
         rel = path.relative_to(PACKAGE)
-        if rel.parts[0] == "commands" or (len(rel.parts) == 1 and rel.name in OUTER):
+        if rel.parts[0] == "commands" or (len(rel.parts) == 1 and rel.name in OUTER) or rel in OUTER_IN_PACKAGES:
             continue
         yield rel, ast.parse(path.read_text())
 

@@ -1,0 +1,84 @@
+"""``busopt sweep``: the ``[sweep]`` rows on threads, a LocalCluster or a Dask cluster, into a
+resumable Parquet store (``--out DIR``), a figure of the first output and a summary."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+from .. import interrupt
+from ..bus import ParameterError
+from ..outputs import default_output_path
+from ..sensitivity.samples import default_criteria
+from ..sweep import Store, SweepProblem, load as load_store, open_engine, run_sweep, sweep_config, sweep_rows
+from .common import load, progress
+
+__all__ = ["main", "problem_of", "FIGURE_MAX_ROWS"]
+
+#: The figure reads the whole store back: above this many rows it is left out (``busopt.sweep.load``
+#: and :func:`busopt.plotting_sweep.plot_sweep` draw it on request).
+FIGURE_MAX_ROWS = 1_000_000
+
+
+def problem_of(cfg):
+    """The config's sweep: ``(SweepProblem, rows (N, D), chunk)``; one-line ParameterError without ``[sweep]``."""
+    spec = cfg.sweep
+    if spec is None:
+        raise ParameterError("busopt sweep needs a [sweep] section with [sweep.grid] or [sweep.samples] (README, Sweeps)")
+    columns, X = sweep_rows(spec, cfg.speeds)
+    metric = cfg.criterion.metric if cfg.criterion.metric in ("peak", "weighted_rms", "vdv") else "peak"
+    criteria = spec.outputs or default_criteria(cfg.seat_positions, metric)
+    problem = SweepProblem(cfg.bus, tuple(cfg.routes), columns, tuple(criteria), cfg.model, cfg.tail, cfg.options)
+    return problem, X, spec.chunk
+
+
+def _write_figure(out: Path, config: dict) -> str | None:
+    """``sweep.png``: the first output against the first two varied columns (one if only one varies)."""
+    if config["rows"] > FIGURE_MAX_ROWS:
+        return None
+    from ..plotting_sweep import plot_sweep  # matplotlib only when the figure is drawn
+
+    frame = load_store(out)
+    varied = [c for c in config["columns"] if frame[c].nunique() > 1] or config["columns"][:1]
+    tmp = out / ".sweep.png.tmp.png"
+    plot_sweep(frame, config["outputs"][0], config["columns"], tmp, *varied[:2])
+    os.replace(tmp, out / "sweep.png")
+    return "sweep.png"
+
+
+def main(args) -> int:
+    """Exit status 0 (failed rows are stored as such, not an error); 130/143 when stopped, with the
+    chunks stored so far kept for ``--resume``."""
+    cfg = load(args)
+    problem, X, chunk = problem_of(cfg)
+    config = sweep_config(problem, problem.parameters, X, chunk)  # builds the functions: checks every name
+    out = Path(args.out or default_output_path("sweep"))
+    store = Store(out, config, resume=args.resume)
+    try:
+        with open_engine(args.workers, args.scheduler, args.connect_timeout) as engine:
+            where = f", dashboard {engine.dashboard}" if engine.dashboard else ""
+            progress(f"sweep: {X.shape[0]} rows x {len(problem.routes)} roads in chunks of {chunk} "
+                     f"on {engine.name}{where}")
+            summary = run_sweep(problem, X, store, engine, chunk=chunk, progress=progress)
+    except KeyboardInterrupt:
+        if not (out / "manifest.json").is_file():
+            raise
+        name = interrupt.SIGNALS.get(interrupt.received(), "SIGINT")
+        interrupt.report(f"busopt: interrupted by {name}; the chunks stored so far are in {out}: "
+                         "run again with --resume to finish")
+        return interrupt.exit_status(interrupt.received())
+    figure = _write_figure(out, config)
+    result = {**summary.to_dict(), "store": str(out), "figure": figure, "outputs": config["outputs"],
+              "columns": config["columns"]}
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(f"sweep: {summary.rows} rows ({summary.failed} failed, {summary.skipped} already stored) in "
+              f"{summary.seconds:.1f} s, {summary.crossings_per_second:.0f} crossings/s on {summary.engine}; "
+              f"stored in {out}")
+    if summary.failed:
+        print(f"busopt: warning: {summary.failed} rows failed (status 'failed', their message in 'error')",
+              file=sys.stderr)
+    return 0

@@ -1,0 +1,225 @@
+"""Where a sweep's tasks run: in this process, on a LocalCluster busopt starts, or on a Dask cluster.
+
+A task is one chunk of rows (:data:`busopt.sweep.spec.DEFAULT_CHUNK` by default, >= 50 crossings:
+Dask's per-task overhead is ~2 ms). It evaluates the rows through
+:class:`busopt.sensitivity.samples.CrossingSampler` (stacked crossings, thread-mapped); when CVODES
+fails on the chunk, each row is evaluated alone and a row that fails alone is recorded as failed
+with its message (its neighbours then carry the one-crossing accuracy of a row alone, within the
+run's tolerances of the stacked values). The outcome of a chunk depends only on its rows, so every
+engine gives the same rows bit for bit.
+
+Each worker process builds the CasADi functions once, on its first task of a problem (a cache by
+the problem's hash, :func:`sampler`). Rebuilding beats shipping serialised functions
+(``Function.serialize``): see ``benchmarks/bench_sweep.py`` for the measured numbers.
+
+Dask is imported only when a cluster is asked for (the ``cluster`` extra).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import hashlib
+import itertools
+import json
+import pickle
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import interrupt
+from ..bus import Bus, ParameterError
+from ..phases import SolverOptions
+from ..sensitivity.samples import CrossingSampler
+
+__all__ = ["SweepProblem", "ChunkResult", "sampler", "evaluate_chunk", "run_task", "InProcess", "DaskEngine",
+           "open_engine", "require", "CONNECT_TIMEOUT"]
+
+#: Seconds to wait for ``--scheduler ADDRESS`` before giving up (one line, exit 2).
+CONNECT_TIMEOUT = 10.0
+#: Chunks in flight per worker thread on a cluster: enough to hide the round trip, few enough
+#: that a 10^7-row sweep never holds its whole task graph in the scheduler.
+IN_FLIGHT = 4
+
+
+def require(module: str, feature: str = "busopt sweep"):
+    """Import ``module``, or a one-line :class:`ParameterError` saying how to install it."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise ParameterError(f"{feature} needs {module.split('.')[0]}: pip install 'busopt[cluster]'") from None
+
+
+@dataclass(frozen=True)
+class SweepProblem:
+    """What every row computes: the nominal bus, the roads, the varied columns and the outputs.
+
+    Attributes
+    ----------
+    bus : Bus
+    routes : tuple of Route
+    parameters : tuple of str
+        The columns of a row (Bus fields and ``speed``, SI units).
+    criteria : tuple of Criterion
+    model : str
+    tail : float
+        [m]
+    options : SolverOptions
+    """
+
+    bus: Bus
+    routes: tuple
+    parameters: tuple
+    criteria: tuple
+    model: str = "halfcar"
+    tail: float = 20.0
+    options: SolverOptions = SolverOptions()
+
+    def payload(self) -> bytes:
+        """The problem pickled: what a worker receives (a few kB; the CasADi functions are rebuilt)."""
+        return pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL)
+
+    def describe(self) -> dict:
+        """JSON-ready description for the store's manifest (the roads as a SHA-256 of their pickle)."""
+        return {"bus": dataclasses.asdict(self.bus), "parameters": list(self.parameters),
+                "outputs": [c.label for c in self.criteria], "model": self.model, "tail": self.tail,
+                "options": dataclasses.asdict(self.options),
+                "roads_sha256": hashlib.sha256(pickle.dumps(self.routes, protocol=4)).hexdigest()}
+
+    def key(self) -> str:
+        """SHA-256 of :meth:`describe`: the cache key of the built functions in every process."""
+        return hashlib.sha256(json.dumps(self.describe(), sort_keys=True).encode()).hexdigest()
+
+
+_SAMPLERS: dict = {}
+
+
+def sampler(problem: SweepProblem) -> CrossingSampler:
+    """The problem's :class:`CrossingSampler`, built once per process (its CasADi functions too)."""
+    key = problem.key()
+    if key not in _SAMPLERS:
+        _SAMPLERS[key] = CrossingSampler(problem.bus, list(problem.routes), problem.parameters, problem.criteria,
+                                         model=problem.model, tail=problem.tail, options=problem.options)
+    return _SAMPLERS[key]
+
+
+@dataclass(frozen=True)
+class ChunkResult:
+    """The outcome of one chunk: ``values (n, K)`` (NaN where failed), ``errors`` ('' where ok), seconds."""
+
+    values: np.ndarray
+    errors: tuple
+    seconds: float
+
+
+def evaluate_chunk(problem: SweepProblem, X: np.ndarray) -> ChunkResult:
+    """The outputs of the rows ``X (n, D)``; a row CVODES fails on is recorded, not raised."""
+    started = time.perf_counter()
+    s = sampler(problem)
+    try:
+        values, errors = s.evaluate(X), ("",) * X.shape[0]
+    except RuntimeError:
+        interrupt.check()
+        values, errors = np.full((X.shape[0], len(s.outputs)), np.nan), [""] * X.shape[0]
+        for i in range(X.shape[0]):
+            try:
+                values[i] = s.evaluate(X[i : i + 1])[0]
+            except RuntimeError as err:
+                interrupt.check()
+                errors[i] = str(err).splitlines()[-1]
+        errors = tuple(errors)
+    return ChunkResult(values, errors, time.perf_counter() - started)
+
+
+def run_task(payload: bytes, X: np.ndarray) -> ChunkResult:
+    """A worker's task: the pickled problem (unpickled and cached per process) and its rows."""
+    return evaluate_chunk(_problem(payload), X)
+
+
+_PROBLEMS: dict = {}
+
+
+def _problem(payload: bytes) -> SweepProblem:
+    digest = hashlib.sha256(payload).hexdigest()
+    if digest not in _PROBLEMS:
+        _PROBLEMS[digest] = pickle.loads(payload)
+    return _PROBLEMS[digest]
+
+
+class InProcess:
+    """Tasks run one after another in this process (each is thread-mapped by CasADi)."""
+
+    name = "in-process"
+    workers = 1
+    dashboard = None
+
+    def map(self, problem: SweepProblem, tasks):
+        """``(index, ChunkResult)`` of each ``(index, X)`` of ``tasks``, in order."""
+        for index, X in tasks:
+            yield index, evaluate_chunk(problem, X)
+            interrupt.check()
+
+
+class DaskEngine:
+    """Tasks on a dask.distributed cluster, at most :data:`IN_FLIGHT` per worker thread at a time."""
+
+    def __init__(self, client, name: str):
+        self.client, self.name = client, name
+        self.workers = max(1, sum(client.nthreads().values()))
+        self.dashboard = getattr(client, "dashboard_link", None) if _has_bokeh() else None
+
+    def map(self, problem: SweepProblem, tasks):
+        """``(index, ChunkResult)`` as tasks finish (any order); Dask retries a task whose worker died."""
+        distributed = require("distributed")
+        payload = self.client.scatter(problem.payload(), broadcast=True)
+        tasks, window, index_of = iter(tasks), self.workers * IN_FLIGHT, {}
+        pending = distributed.as_completed()
+
+        def submit(count: int) -> None:
+            for index, X in itertools.islice(tasks, count):
+                future = self.client.submit(run_task, payload, X, pure=False, retries=3)
+                index_of[future.key] = index
+                pending.add(future)
+
+        submit(window)
+        for future in pending:
+            yield index_of.pop(future.key), future.result()
+            interrupt.check()
+            submit(1)
+
+
+def _has_bokeh() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("bokeh") is not None
+
+
+@contextlib.contextmanager
+def open_engine(workers: int | None = None, scheduler: str | None = None, timeout: float = CONNECT_TIMEOUT):
+    """The engine of ``--workers N`` (a LocalCluster of N single-threaded worker processes, closed
+    at the end), ``--scheduler ADDRESS`` (an existing cluster, reached within ``timeout`` [s]), or
+    neither (in-process)."""
+    if workers is not None and scheduler is not None:
+        raise ParameterError("give --workers N or --scheduler ADDRESS, not both")
+    if workers is None and scheduler is None:
+        yield InProcess()
+        return
+    distributed = require("distributed", "busopt sweep --workers/--scheduler")
+    if scheduler is not None:
+        try:
+            client = distributed.Client(scheduler, timeout=timeout)
+        except (OSError, TimeoutError, ValueError) as err:
+            raise ParameterError(f"--scheduler {scheduler!r} cannot be reached within {timeout:g} s "
+                                 f"({type(err).__name__}); start one with `dask scheduler`") from None
+        with client:
+            yield DaskEngine(client, f"scheduler {scheduler}")
+        return
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ParameterError(f"--workers = {workers!r} must be a whole number >= 1")
+    cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=":0" if _has_bokeh() else None)
+    with cluster, distributed.Client(cluster) as client:
+        yield DaskEngine(client, f"LocalCluster of {workers} workers")

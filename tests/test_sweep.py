@@ -1,0 +1,238 @@
+"""``busopt sweep``: the [sweep] rows, the engines, the Parquet store, resume and failed rows.
+
+Oracles: the rows against their definition (itertools.product, numpy's linspace/geomspace written
+again here), a row's outputs against the exact matrix-exponential crossing (tests/exact.py, no
+busopt code), the cluster's store against the in-process one bit for bit, a killed and resumed
+store against an uninterrupted one bit for bit.
+"""
+
+import itertools
+import json
+import signal
+
+import numpy as np
+import pytest
+
+from busopt.bus import Bus, ParameterError
+from busopt.config import load_config
+from busopt.commands.sweep import problem_of
+from busopt.sweep import Store, load, open_engine, run_sweep, sweep_config, sweep_rows
+from busopt.sweep.spec import SweepSpec, parse_output
+from busopt.sweep.store import chunk_name
+
+from busopt_exe import interrupt_busopt, run_busopt
+from exact import exact_halfcar, exact_peaks
+
+TAIL = 5.0
+BASE = f"""
+[road]
+type = "cosine-section"
+amplitude = 0.03
+wavelength = 10.6
+periods = 1
+[run]
+tail = {TAIL}
+"""
+GRID = BASE + """
+[sweep]
+outputs = ["peak_acceleration@0.0", "peak_deflection@front_axle"]
+chunk = 10
+[sweep.grid]
+k_front = { linspace = [1.0e5, 2.0e5, 4] }
+c_front = [0.0, 8000.0]
+speed = { geomspace = [4.0, 12.0, 5] }
+"""
+
+
+def _config(tmp_path, text, name="sweep.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _run(cfg_path, out, engine=None, resume=False):
+    problem, X, chunk = problem_of(load_config(cfg_path))
+    store = Store(out, sweep_config(problem, problem.parameters, X, chunk), resume=resume)
+    if engine is not None:
+        return run_sweep(problem, X, store, engine, chunk=chunk)
+    with open_engine() as local:
+        return run_sweep(problem, X, store, local, chunk=chunk)
+
+
+def _same_rows(a, b):
+    """Two stores' rows equal bit for bit (NaN where both failed)."""
+    assert list(a.columns) == list(b.columns) and len(a) == len(b)
+    for column in a.columns:
+        x, y = a[column].to_numpy(), b[column].to_numpy()
+        if x.dtype.kind == "f":
+            assert np.array_equal(x.view(np.int64), y.view(np.int64)), column
+        else:
+            assert (x == y).all(), column
+
+
+# -- the [sweep] section ---------------------------------------------------------------------------
+
+
+def test_grid_rows_are_the_cartesian_product_with_the_last_parameter_fastest(tmp_path):
+    names, X = sweep_rows(load_config(_config(tmp_path, GRID)).sweep, (5.0,))
+    assert names == ("k_front", "c_front", "speed")
+    want = list(itertools.product([1e5, 1e5 + 1e5 / 3, 1e5 + 2e5 / 3, 2e5], [0.0, 8000.0],
+                                  [4.0 * 3.0 ** (i / 4) for i in range(5)]))
+    assert X.shape == (40, 3)
+    np.testing.assert_allclose(X, np.array(want), rtol=1e-15)
+
+
+def test_without_speed_every_row_is_crossed_with_run_speeds(tmp_path):
+    text = BASE + "speeds = [4.0, 9.0]\n[sweep.grid]\nmass = [10000.0, 12000.0]\n"
+    names, X = sweep_rows(load_config(_config(tmp_path, text)).sweep, (4.0, 9.0))
+    assert names == ("mass", "speed")
+    assert X.tolist() == [[1e4, 4.0], [1e4, 9.0], [1.2e4, 4.0], [1.2e4, 9.0]]
+
+
+def test_samples_random_sobol_and_csv(tmp_path):
+    ranges = "ranges = { k_front = [1.0e5, 2.0e5], speed = [4.0, 12.0] }\n"
+    random = SweepSpec.from_table({"samples": {"method": "random", "n": 5, "seed": 3,
+                                               "ranges": {"k_front": [1e5, 2e5], "speed": [4.0, 12.0]}}})
+    _, X = sweep_rows(random, ())
+    unit = np.random.default_rng(3).random((5, 2))
+    np.testing.assert_allclose(X, [1e5, 4.0] + unit * [1e5, 8.0], rtol=1e-15)
+    sobol = load_config(_config(tmp_path, BASE + "[sweep.samples]\nmethod = 'sobol'\nn = 4\n" + ranges)).sweep
+    _, X = sweep_rows(sobol, ())
+    # The first points of the Sobol sequence in 2-D: 0, 1/2, (3/4, 1/4), (1/4, 3/4).
+    np.testing.assert_allclose(X, [[1e5, 4.0], [1.5e5, 8.0], [1.75e5, 6.0], [1.25e5, 10.0]], rtol=1e-15)
+    (tmp_path / "rows.csv").write_text("k_front,speed\n1.5e5,6\n1.2e5,7.5\n")
+    csv = load_config(_config(tmp_path, BASE + "[sweep.samples]\nmethod = 'csv'\nfile = 'rows.csv'\n")).sweep
+    assert sweep_rows(csv, ())[1].tolist() == [[1.5e5, 6.0], [1.2e5, 7.5]]
+
+
+@pytest.mark.parametrize("table, message", [
+    ({"grid": {"k_frnt": [1e5]}}, "sweep.grid.k_frnt is not a sweep parameter; allowed: speed,"),
+    ({"grid": {"k_front": []}}, "sweep.grid.k_front must be a non-empty list"),
+    ({"grid": {}}, "sweep.grid must be a non-empty table"),
+    ({"grid": {"k_front": {"linspace": [1e5, 2e5]}}}, "sweep.grid.k_front.linspace must be [first, last, count]"),
+    ({"grid": {"k_front": [-1.0]}}, "sweep.grid.k_front = -1.0 N/m is outside the allowed range"),
+    ({"grid": {"speed": [0.0]}}, "sweep.grid.speed = 0.0 m/s must be a positive number"),
+    ({"grid": {"k_front": [1e5]}, "samples": {}}, "exactly one of [sweep.grid] and [sweep.samples]"),
+    ({"grid": {"k_front": [1e5]}, "chunk": 0}, "sweep.chunk = 0 must be a whole number >= 1"),
+    ({"samples": {"method": "lhs"}}, "sweep.samples.method = 'lhs'; allowed values are random, sobol, csv"),
+    ({"samples": {"method": "sobol", "n": 4, "ranges": {"mass": [2.0, 1.0]}}}, "lower 2 > upper 1"),
+])
+def test_bad_sweep_sections_are_one_line_errors(table, message):
+    with pytest.raises(ParameterError) as err:
+        SweepSpec.from_table(table)
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_outputs_parse_as_criteria():
+    assert parse_output("weighted_rms@4.5").label == "seat@4.5.weighted_rms"
+    assert parse_output("peak_deflection@rear_axle").label == "rear_axle.peak_deflection"
+    with pytest.raises(ParameterError, match="is not QUANTITY@POINT"):
+        parse_output("peak_acceleration")
+
+
+# -- the engine and the store --------------------------------------------------------------------
+
+
+def test_rows_match_the_exact_crossing(tmp_path):
+    """Stacked rows (>= 8 per chunk) against the matrix-exponential crossing: rel 1e-6."""
+    _run(_config(tmp_path, GRID), tmp_path / "store")
+    frame = load(tmp_path / "store")
+    assert len(frame) == 40 and (frame["status"] == "ok").all() and frame["row"].tolist() == list(range(40))
+    bus = Bus.yutong_zk6105()
+    for i in (0, 17, 39):
+        row = frame.iloc[i]
+        exact = exact_halfcar(bus.mass, bus.pitch_inertia, bus.cg_to_front_axle, bus.cg_to_rear_axle, row["k_front"],
+                              bus.k_rear, row["c_front"], bus.c_rear, h=0.03, s=10.6, section_length=10.6,
+                              v=row["speed"], tail=TAIL)
+        peaks = exact_peaks(exact)
+        assert row["seat@0.0.peak_acceleration"] == pytest.approx(peaks["front_axle_acceleration"], rel=1e-6)
+        assert row["front_axle.peak_deflection"] == pytest.approx(peaks["front_axle_deflection"], rel=1e-6)
+
+
+def test_a_row_cvodes_fails_on_is_stored_as_failed_and_the_others_succeed(tmp_path):
+    # mass = 1e-300 kg is a valid Bus field (> 0) whose accelerations overflow: CVODES fails.
+    text = BASE + "[sweep]\noutputs = ['peak_acceleration@0.0']\nchunk = 4\n[sweep.grid]\n" \
+                  "mass = [11000.0, 1.0e-300]\nspeed = [5.0, 8.0]\n"
+    summary = _run(_config(tmp_path, text), tmp_path / "store")
+    frame = load(tmp_path / "store")
+    assert summary.failed == 2 and frame["status"].tolist() == ["ok", "ok", "failed", "failed"]
+    assert all(e.startswith("CVODES failed") and "CVode returned" in e for e in frame["error"][2:])
+    assert frame["error"][:2].tolist() == ["", ""] and np.isnan(frame["seat@0.0.peak_acceleration"][2:]).all()
+    good = BASE + "[sweep]\noutputs = ['peak_acceleration@0.0']\n[sweep.grid]\nmass = [11000.0]\nspeed = [5.0, 8.0]\n"
+    _run(_config(tmp_path, good, "good.toml"), tmp_path / "good")
+    alone = load(tmp_path / "good")["seat@0.0.peak_acceleration"].to_numpy()
+    np.testing.assert_allclose(frame["seat@0.0.peak_acceleration"][:2], alone, rtol=1e-12)
+
+
+def test_resume_skips_stored_chunks_and_a_left_over_temporary(tmp_path):
+    cfg = _config(tmp_path, GRID)
+    _run(cfg, tmp_path / "full")
+    partial = tmp_path / "partial"
+    problem, X, chunk = problem_of(load_config(cfg))
+    config = sweep_config(problem, problem.parameters, X, chunk)
+    store = Store(partial, config)
+    with open_engine() as engine:
+        store.begin()
+        for first, result in engine.map(problem, [(0, X[:10]), (20, X[20:30])]):
+            store.write_chunk(chunk_name(store.digest, first, X[first:first + 10]), first, problem.parameters,
+                              X[first:first + 10], config["outputs"], result.values, result.errors)
+    (partial / "chunks" / ".deadbeef.parquet.0000.tmp").write_bytes(b"half a chunk")
+    summary = _run(cfg, partial, resume=True)
+    assert (summary.skipped, summary.chunks) == (20, 2)
+    assert not list((partial / "chunks").glob(".*"))
+    _same_rows(load(partial), load(tmp_path / "full"))
+    assert json.loads((partial / "manifest.json").read_text())["config"] == config
+
+
+def test_a_store_is_never_overwritten_and_resume_refuses_another_config(tmp_path):
+    cfg = _config(tmp_path, GRID)
+    _run(cfg, tmp_path / "store")
+    with pytest.raises(ParameterError, match="already exists; add --resume"):
+        _run(cfg, tmp_path / "store")
+    other = _config(tmp_path, GRID.replace("periods = 1", "periods = 2"), "other.toml")
+    with pytest.raises(ParameterError, match="was made from a different config"):
+        _run(other, tmp_path / "store", resume=True)
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "a.txt").write_text("mine")
+    with pytest.raises(ParameterError, match="is not a sweep store"):
+        _run(cfg, tmp_path / "notes", resume=True)
+
+
+# -- the command line ------------------------------------------------------------------------------
+
+
+def _listing(folder):
+    return sorted((p.relative_to(folder).as_posix(), p.stat().st_mtime_ns) for p in folder.rglob("*"))
+
+
+@pytest.mark.parametrize("extra, args, message", [
+    ("[sweep.grid]\nk_frnt = [1.0e5]\n", [], "sweep.grid.k_frnt is not a sweep parameter"),
+    ("[sweep.grid]\nk_front = []\n", [], "sweep.grid.k_front must be a non-empty list"),
+    ("[sweep.grid]\nk_front = [1.0e5]\n", ["--resume", "--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "1"],
+     "cannot be reached within 1 s"),
+    ("[sweep.grid]\nk_front = [1.0e5, 2.0e5]\n", ["--resume"], "was made from a different config"),
+])
+def test_cli_bad_input_is_one_line_exit_2_and_the_store_untouched(tmp_path, extra, args, message):
+    store = tmp_path / "store"
+    _run(_config(tmp_path, BASE + "[sweep]\n[sweep.grid]\nk_front = [1.0e5]\n", "ok.toml"), store)
+    before = _listing(store)
+    proc = run_busopt("sweep", _config(tmp_path, BASE + "[sweep]\n" + extra), "--out", store, *args, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.startswith("busopt: error: ") and message in proc.stderr
+    assert proc.stderr.count("\n") == 1 and proc.stdout == ""
+    assert _listing(store) == before
+
+
+def test_cli_sigkill_mid_run_then_resume_equals_an_uninterrupted_run(tmp_path):
+    cfg = _config(tmp_path, GRID.replace("chunk = 10", "chunk = 8"))
+    code, stderr, _ = interrupt_busopt("sweep", cfg, "--out", tmp_path / "killed", when="rows stored", sig=signal.SIGKILL,
+                                       cwd=tmp_path)
+    assert code == -signal.SIGKILL, stderr
+    stored = len(load(tmp_path / "killed"))
+    assert 8 <= stored < 40 and stored % 8 == 0
+    proc = run_busopt("sweep", cfg, "--out", tmp_path / "killed", "--resume", "--json", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout)
+    assert result["skipped_stored_rows"] == stored and result["failed"] == 0 and result["figure"] == "sweep.png"
+    _run(cfg, tmp_path / "whole")
+    _same_rows(load(tmp_path / "killed"), load(tmp_path / "whole"))
