@@ -236,3 +236,52 @@ def test_cli_sigkill_mid_run_then_resume_equals_an_uninterrupted_run(tmp_path):
     assert result["skipped_stored_rows"] == stored and result["failed"] == 0 and result["figure"] == "sweep.png"
     _run(cfg, tmp_path / "whole")
     _same_rows(load(tmp_path / "killed"), load(tmp_path / "whole"))
+
+
+# -- a real LocalCluster of 2 workers (one per module: it takes a few seconds to start) -------------
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with open_engine(workers=2) as engine:
+        yield engine
+
+
+FAILING = GRID.replace("c_front = [0.0, 8000.0]", "mass = [11000.0, 1.0e-300]")
+
+
+def test_the_cluster_gives_the_in_process_rows_bit_for_bit(tmp_path, cluster):
+    assert cluster.workers == 2 and cluster.name == "LocalCluster of 2 workers"
+    cfg = _config(tmp_path, FAILING)
+    summary = _run(cfg, tmp_path / "cluster", engine=cluster)
+    assert summary.rows == 40 and summary.failed == 20 and summary.chunks == 4
+    _run(cfg, tmp_path / "local")
+    frame = load(tmp_path / "cluster")
+    assert (frame["status"] == np.where(frame["mass"] < 1, "failed", "ok")).all()
+    _same_rows(frame, load(tmp_path / "local"))
+
+
+def test_a_worker_killed_mid_run_loses_nothing(tmp_path, cluster):
+    import os
+
+    cfg = _config(tmp_path, GRID.replace("chunk = 10", "chunk = 4"))
+    problem, X, chunk = problem_of(load_config(cfg))
+    store = Store(tmp_path / "store", sweep_config(problem, problem.parameters, X, chunk))
+    pids = cluster.client.run(os.getpid)
+    killed = []
+
+    class KillOnce:
+        name, workers = cluster.name, cluster.workers
+
+        def map(self, problem, tasks):
+            for item in cluster.map(problem, tasks):
+                if not killed:
+                    victim = sorted(pids.values())[0]
+                    os.kill(victim, signal.SIGKILL)
+                    killed.append(victim)
+                yield item
+
+    summary = run_sweep(problem, X, store, KillOnce(), chunk=chunk)
+    assert killed and summary.chunks == 10 and summary.failed == 0
+    _run(cfg, tmp_path / "local")
+    _same_rows(load(tmp_path / "store"), load(tmp_path / "local"))

@@ -41,6 +41,10 @@ CONNECT_TIMEOUT = 10.0
 #: Chunks in flight per worker thread on a cluster: enough to hide the round trip, few enough
 #: that a 10^7-row sweep never holds its whole task graph in the scheduler.
 IN_FLIGHT = 4
+#: What a row may raise and be stored as failed: CVODES failures (RuntimeError), and the float
+#: domain errors of extreme but allowed values (mass 1e-300 kg: the stack's natural-frequency
+#: estimate takes the square root of NaN, a ValueError). Anything else is a bug and stops the sweep.
+ROW_ERRORS = (RuntimeError, ValueError, ArithmeticError)
 
 
 def require(module: str, feature: str = "busopt sweep"):
@@ -121,15 +125,16 @@ def evaluate_chunk(problem: SweepProblem, X: np.ndarray) -> ChunkResult:
     s = sampler(problem)
     try:
         values, errors = s.evaluate(X), ("",) * X.shape[0]
-    except RuntimeError:
+    except ROW_ERRORS:
         interrupt.check()
         values, errors = np.full((X.shape[0], len(s.outputs)), np.nan), [""] * X.shape[0]
         for i in range(X.shape[0]):
             try:
                 values[i] = s.evaluate(X[i : i + 1])[0]
-            except RuntimeError as err:
+            except ROW_ERRORS as err:
                 interrupt.check()
-                errors[i] = str(err).splitlines()[-1]
+                text = str(err).splitlines()[-1] if str(err) else ""
+                errors[i] = text if isinstance(err, RuntimeError) else f"{type(err).__name__}: {text}"
         errors = tuple(errors)
     return ChunkResult(values, errors, time.perf_counter() - started)
 
