@@ -198,6 +198,21 @@ def test_a_store_is_never_overwritten_and_resume_refuses_another_config(tmp_path
         _run(cfg, tmp_path / "notes", resume=True)
 
 
+def test_without_the_cluster_extra_one_line_says_how_to_install_it(tmp_path, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # None in sys.modules: the import fails
+    with pytest.raises(ParameterError) as err, open_engine(workers=2):
+        pass
+    assert str(err.value) == "busopt sweep --workers/--scheduler needs distributed: pip install 'busopt[cluster]'"
+    monkeypatch.setitem(sys.modules, "pyarrow", None)
+    with pytest.raises(ParameterError, match=r"^busopt sweep needs pyarrow: pip install 'busopt\[cluster\]'$"):
+        Store(tmp_path / "store", {})
+    assert not (tmp_path / "store").exists()
+    with open_engine() as engine:  # the in-process engine needs neither
+        assert engine.name == "in-process"
+
+
 # -- the command line ------------------------------------------------------------------------------
 
 

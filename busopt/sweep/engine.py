@@ -179,7 +179,8 @@ class DaskEngine:
     def map(self, problem: SweepProblem, tasks):
         """``(index, ChunkResult)`` as tasks finish (any order); Dask retries a task whose worker died."""
         distributed = require("distributed")
-        payload = self.client.scatter(problem.payload(), broadcast=True)
+        # A key of its own (hash=False): an earlier map releasing the same content must not drop it.
+        payload = self.client.scatter(problem.payload(), broadcast=True, hash=False)
         tasks, window, index_of = iter(tasks), self.workers * IN_FLIGHT, {}
         pending = distributed.as_completed()
 
@@ -224,7 +225,11 @@ def open_engine(workers: int | None = None, scheduler: str | None = None, timeou
         return
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ParameterError(f"--workers = {workers!r} must be a whole number >= 1")
-    cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       dashboard_address=":0" if _has_bokeh() else None)
+    # Dask's statistical profiler samples every worker thread's stack each 10 ms, holding the GIL
+    # that CasADi's threads need between integrator calls: off, a 64-row chunk took 3.8 s instead of
+    # 4.3 s in a worker (in-process 2.3 s; load ~12 on 2 cores, so the numbers are noisy).
+    with require("dask").config.set({"distributed.worker.profile.enabled": False}):
+        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                           dashboard_address=":0" if _has_bokeh() else None)
     with cluster, distributed.Client(cluster) as client:
         yield DaskEngine(client, f"LocalCluster of {workers} workers")
