@@ -17,8 +17,8 @@ MAX_LINES = 8
 def draw_sweep(frame, output: str, parameters, x: str, y: str | None = None) -> Figure:
     """``output`` of the stored rows (``busopt.sweep.load``) against column ``x`` or ``x`` and ``y``.
 
-    Failed rows are left out. With two parameters each (x, y) cell shows the mean over the other
-    columns; with one, each combination of the other varied ``parameters`` is one line (a scatter
+    Failed rows are left out. With two parameters each (x, y) cell of a grid shows the mean over
+    the other columns (samples: one point per row, coloured by the output); with one, each combination of the other varied ``parameters`` is one line (a scatter
     of every row when there are more than :data:`MAX_LINES` of them, as in a sampled sweep).
     """
     ok = frame[frame["status"] == "ok"]
@@ -40,8 +40,11 @@ def draw_sweep(frame, output: str, parameters, x: str, y: str | None = None) -> 
         ax.set_ylabel(output)
     else:
         table = ok.pivot_table(index=y, columns=x, values=output, aggfunc="mean")
-        mesh = ax.pcolormesh(table.columns.to_numpy(float), table.index.to_numpy(float), table.to_numpy(float),
-                             shading="nearest")
+        if table.isna().to_numpy().mean() > 0.5:  # samples, not a grid: one coloured point per row
+            mesh = ax.scatter(ok[x], ok[y], c=ok[output], s=12)
+        else:
+            mesh = ax.pcolormesh(table.columns.to_numpy(float), table.index.to_numpy(float), table.to_numpy(float),
+                                 shading="nearest")
         fig.colorbar(mesh, ax=ax, label=output)
         ax.set_xlabel(x)
         ax.set_ylabel(y)

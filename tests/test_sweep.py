@@ -300,3 +300,27 @@ def test_a_worker_killed_mid_run_loses_nothing(tmp_path, cluster):
     assert killed and summary.chunks == 10 and summary.failed == 0
     _run(cfg, tmp_path / "local")
     _same_rows(load(tmp_path / "store"), load(tmp_path / "local"))
+
+
+def test_cli_ctrl_c_keeps_the_stored_chunks_for_resume(tmp_path):
+    cfg = _config(tmp_path, GRID.replace("chunk = 10", "chunk = 8"))
+    code, stderr, _ = interrupt_busopt("sweep", cfg, "--out", tmp_path / "store", when="rows stored", cwd=tmp_path)
+    assert code == 130, stderr
+    assert stderr.splitlines()[-1] == (f"busopt: interrupted by SIGINT; the chunks stored so far are in "
+                                       f"{tmp_path / 'store'}: run again with --resume to finish")
+    assert len(load(tmp_path / "store")) >= 8 and not (tmp_path / "store" / "summary.json").exists()
+
+
+def test_the_figure_draws_a_grid_as_a_map_and_samples_as_points(tmp_path):
+    from busopt.plotting_sweep import draw_sweep
+
+    _run(_config(tmp_path, GRID), tmp_path / "store")
+    frame = load(tmp_path / "store")
+    columns = ["k_front", "c_front", "speed"]
+    two = draw_sweep(frame, "front_axle.peak_deflection", columns, "k_front", "speed").axes[0]
+    (mesh,) = two.collections
+    assert mesh.get_array().size == 4 * 5  # the k_front x speed cells, each the mean over c_front
+    means = frame.groupby(["speed", "k_front"])["front_axle.peak_deflection"].mean().to_numpy()
+    np.testing.assert_allclose(np.asarray(mesh.get_array()).ravel(), means, rtol=1e-15)
+    one = draw_sweep(frame, "front_axle.peak_deflection", columns, "speed").axes[0]
+    assert len(one.lines) == 8 and one.get_xlabel() == "speed"  # 4 k_front x 2 c_front lines
