@@ -54,19 +54,26 @@ def build_parser() -> argparse.ArgumentParser:
     command("optimize", "optimize", "optimise suspension stiffness (and damping) with IPOPT over the config's scenarios")
     command("speed-limit", "speed_limit", "recommended crossing speed per road under the comfort criterion")
     command("ride", "ride", "exact ensemble ISO 2631-1 comfort on an ISO 8608 random road, per seat, speed and class")
-    command("sensitivity", "sensitivity", "exact local derivatives, elasticities and tornado of the comfort criteria")
+    sensitivity = command("sensitivity", "sensitivity",
+                          "exact local derivatives, elasticities and tornado of the comfort criteria")
+    _engine_options(sensitivity, "the global (Sobol/Morris) analysis: ")
     _add_study_parsers(sub)
     command("loads", "loads", "static axle loads under longitudinal acceleration (paper Eq. 5, Fig. 2)")
     humps = command("humps", "humps", "speed limits over the catalogue of standard humps and tables (--list: the catalogue)")
     humps.add_argument("--list", action="store_true", help="print the catalogue of standard humps and exit")
     sweep = command("sweep", "sweep", "the [sweep] rows (grids or samples of bus fields and speed) in process or on "
                                       "a Dask cluster, into a resumable Parquet store")
-    sweep.add_argument("--workers", type=int, metavar="N", help="start a dask LocalCluster of N worker processes")
-    sweep.add_argument("--scheduler", metavar="ADDRESS", help="use a running Dask scheduler (tcp://host:8786)")
-    sweep.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
-                       help="seconds to wait for --scheduler (default 10)")
+    _engine_options(sweep, "")
     sweep.add_argument("--resume", action="store_true", help="continue the store at --out DIR (same config)")
     return parser
+
+
+def _engine_options(parser, what: str) -> None:
+    """``--workers N``, ``--scheduler ADDRESS``, ``--connect-timeout S`` (:mod:`busopt.sweep.engine`)."""
+    parser.add_argument("--workers", type=int, metavar="N", help=f"{what}start a dask LocalCluster of N worker processes")
+    parser.add_argument("--scheduler", metavar="ADDRESS", help=f"{what}use a running Dask scheduler (tcp://host:8786)")
+    parser.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+                        help="seconds to wait for --scheduler (default 10)")
 
 
 #: The entry-point group where studies register (``pyproject.toml``); busopt never imports a study.

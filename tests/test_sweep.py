@@ -324,3 +324,32 @@ def test_the_figure_draws_a_grid_as_a_map_and_samples_as_points(tmp_path):
     np.testing.assert_allclose(np.asarray(mesh.get_array()).ravel(), means, rtol=1e-15)
     one = draw_sweep(frame, "front_axle.peak_deflection", columns, "speed").axes[0]
     assert len(one.lines) == 8 and one.get_xlabel() == "speed"  # 4 k_front x 2 c_front lines
+
+
+def test_the_global_analysis_runs_on_the_same_engine(cluster):
+    """Morris screening of the sensitivity command, its rows on the 2-worker cluster and in one batch:
+    the same means of |elementary effects| within the stacked tolerances (differences ~1e-9)."""
+    from busopt.comfort import ComfortCriterion
+    from busopt.sensitivity.further import global_section
+    from busopt.sensitivity.settings import SensitivitySettings
+
+    cfg = load_config(None, overrides=["road.periods=1", f"run.tail={TAIL}"])
+    settings = SensitivitySettings.from_table({"method": "morris", "samples": 4,
+                                               "ranges": {"k_front": [1.2e5, 1.8e5], "speed": [5.0, 9.0]}})
+    run = dict(speeds=(6.0,), model="halfcar", tail=TAIL, options=cfg.options, seats=(0.0, 9.0),
+               criterion=ComfortCriterion())
+    alone = global_section(cfg.bus, cfg.routes, settings, **run)
+    spread = global_section(cfg.bus, cfg.routes, settings, engine=cluster, **run)
+    assert alone["method"] == spread["method"] == "morris (SALib elementary effects)"
+    assert alone["evaluations"] == spread["evaluations"] == 4 * 3
+    values = {k: [v for o in r["mu_star"].values() for v in o.values()] for k, r in (("a", alone), ("s", spread))}
+    assert len(values["a"]) == 2 * 4 and max(values["a"]) > 0  # 4 criteria x 2 parameters
+    np.testing.assert_allclose(values["s"], values["a"], rtol=1e-6, atol=1e-12)
+
+
+def test_cli_sensitivity_refuses_an_unreachable_scheduler_before_any_analysis(tmp_path):
+    proc = run_busopt("sensitivity", "--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "1",
+                      "--out", tmp_path / "out", cwd=tmp_path)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert proc.stderr.startswith("busopt: error: --scheduler 'tcp://127.0.0.1:9' cannot be reached within 1 s")
+    assert not (tmp_path / "out").exists() and list(tmp_path.iterdir()) == []

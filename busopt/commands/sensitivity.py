@@ -12,6 +12,7 @@ from ..optimize.road_holding import refuse_road_holding
 from ..outputs import write_json
 from ..sensitivity import report_sections, sensitivity, to_html, to_markdown
 from ..sensitivity.further import global_section, post_optimal_section
+from ..sweep.engine import open_engine
 from ..sensitivity.report import global_sections, post_optimal_sections
 from .common import load, progress, write_outputs
 
@@ -61,12 +62,16 @@ def main(args) -> int:
         data = sensitivity(cfg.bus, cfg.routes, cfg.sensitivity, speeds=cfg.speeds, speed_limit=speed_limit,
                            **run).to_dict()
         if cfg.sensitivity.ranges:
-            data["global"] = global_section(cfg.bus, cfg.routes, cfg.sensitivity, speeds=cfg.speeds, **run)
+            data["global"] = global_section(cfg.bus, cfg.routes, cfg.sensitivity, speeds=cfg.speeds,
+                                            engine=engine, **run)
         if "optimize" in cfg.extra:
             data["post_optimal"] = post_optimal_section(cfg.bus, cfg.routes, cfg.speeds, cfg.optimize, **run)
         return data
 
-    out, data = write_outputs(args, "sensitivity", compute, write_sensitivity_outputs)
+    # The cluster is reached (or refused, one line) before minutes of analyses, not after them.
+    with open_engine(args.workers, args.scheduler, args.connect_timeout) as engine:
+        engine = None if args.workers is None and args.scheduler is None else engine
+        out, data = write_outputs(args, "sensitivity", compute, write_sensitivity_outputs)
     if args.json:
         print(json.dumps(data, indent=2))
     else:

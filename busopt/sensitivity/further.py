@@ -29,8 +29,13 @@ __all__ = ["global_section", "post_optimal_section", "DGSM_SAMPLES"]
 DGSM_SAMPLES = 128
 
 
-def global_section(bus, routes, settings, *, speeds, model, tail, options, seats, criterion, progress=None) -> dict:
+def global_section(bus, routes, settings, *, speeds, model, tail, options, seats, criterion, progress=None,
+                   engine=None) -> dict:
     """The ``global`` section: Sobol or Morris indices over ``settings.ranges`` (see the module).
+
+    ``engine``: a :mod:`busopt.sweep.engine` engine (``InProcess``, a ``DaskEngine``) that evaluates
+    the Sobol/Morris rows in chunks, as ``busopt sweep`` does; None, in this process in one batch.
+    The DGSM gradients stay in this process.
 
     Raises
     ------
@@ -47,11 +52,12 @@ def global_section(bus, routes, settings, *, speeds, model, tail, options, seats
     speed = None if "speed" in names else speeds[0]
     sampler = CrossingSampler(bus, list(routes), names, default_criteria(seats, criterion.metric), speed=speed,
                               model=model, tail=tail, options=options, progress=progress)
+    evaluate = sampler.evaluate if engine is None else _on_engine(engine, sampler)
     if settings.method == "morris":
-        result = morris_screening(sampler.evaluate, names, bounds, settings.samples, outputs=sampler.outputs,
+        result = morris_screening(evaluate, names, bounds, settings.samples, outputs=sampler.outputs,
                                   progress=progress).to_dict()
     else:
-        result = sobol_indices(sampler.evaluate, names, bounds, settings.samples, outputs=sampler.outputs,
+        result = sobol_indices(evaluate, names, bounds, settings.samples, outputs=sampler.outputs,
                                distributions=tuple(r.distribution for r in ranges), progress=progress).to_dict()
         if criterion.metric == "peak":  # gradients of the ISO metrics cost ~0.7 s a crossing
             result["dgsm"] = dgsm_indices(sampler.gradient, names, bounds, DGSM_SAMPLES, outputs=sampler.outputs,
@@ -59,6 +65,17 @@ def global_section(bus, routes, settings, *, speeds, model, tail, options, seats
     result["speed"] = speed
     result["ranges"] = [r.to_dict() for r in ranges]
     return result
+
+
+def _on_engine(engine, sampler):
+    """The sampler's rows evaluated in chunks on a :mod:`busopt.sweep` engine (``--workers``,
+    ``--scheduler``): the same values as ``sampler.evaluate`` within the stacked tolerances."""
+    from ..sweep.engine import SweepProblem, engine_evaluator  # the sweep package only when asked
+
+    problem = SweepProblem(sampler.bus, tuple(c.route for c in sampler.crossing_list), sampler.parameters,
+                           sampler.criteria, sampler.model, sampler.crossing_list[0].tail,
+                           sampler.crossing_list[0].options, sampler.speed)
+    return engine_evaluator(engine, problem)
 
 
 def post_optimal_section(bus, routes, speeds, optimize_settings, *, model, tail, options, seats, criterion,

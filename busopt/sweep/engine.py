@@ -33,7 +33,8 @@ from ..bus import Bus, ParameterError
 from ..phases import SolverOptions
 from ..sensitivity.samples import CrossingSampler
 
-__all__ = ["SweepProblem", "ChunkResult", "sampler", "evaluate_chunk", "run_task", "InProcess", "DaskEngine",
+__all__ = ["SweepProblem", "ChunkResult", "sampler", "evaluate_chunk", "run_task", "engine_evaluator", "InProcess",
+           "DaskEngine",
            "open_engine", "require", "CONNECT_TIMEOUT"]
 
 #: Seconds to wait for ``--scheduler ADDRESS`` before giving up (one line, exit 2).
@@ -72,6 +73,8 @@ class SweepProblem:
     tail : float
         [m]
     options : SolverOptions
+    speed : float or None
+        [m/s] of every row when ``speed`` is not a column.
     """
 
     bus: Bus
@@ -81,6 +84,7 @@ class SweepProblem:
     model: str = "halfcar"
     tail: float = 20.0
     options: SolverOptions = SolverOptions()
+    speed: float | None = None
 
     def payload(self) -> bytes:
         """The problem pickled: what a worker receives (a few kB; the CasADi functions are rebuilt)."""
@@ -90,7 +94,7 @@ class SweepProblem:
         """JSON-ready description for the store's manifest (the roads as a SHA-256 of their pickle)."""
         return {"bus": dataclasses.asdict(self.bus), "parameters": list(self.parameters),
                 "outputs": [c.label for c in self.criteria], "model": self.model, "tail": self.tail,
-                "options": dataclasses.asdict(self.options),
+                "options": dataclasses.asdict(self.options), "speed": self.speed,
                 "roads_sha256": hashlib.sha256(pickle.dumps(self.routes, protocol=4)).hexdigest()}
 
     def key(self) -> str:
@@ -106,7 +110,8 @@ def sampler(problem: SweepProblem) -> CrossingSampler:
     key = problem.key()
     if key not in _SAMPLERS:
         _SAMPLERS[key] = CrossingSampler(problem.bus, list(problem.routes), problem.parameters, problem.criteria,
-                                         model=problem.model, tail=problem.tail, options=problem.options)
+                                         speed=problem.speed, model=problem.model, tail=problem.tail,
+                                         options=problem.options)
     return _SAMPLERS[key]
 
 
@@ -152,6 +157,23 @@ def _problem(payload: bytes) -> SweepProblem:
     if digest not in _PROBLEMS:
         _PROBLEMS[digest] = pickle.loads(payload)
     return _PROBLEMS[digest]
+
+
+def engine_evaluator(engine, problem: SweepProblem, chunk: int = 64):
+    """``evaluate(X) -> (N, K)``: the rows ``X (N, D)`` in chunks of ``chunk`` on ``engine`` (the
+    ``evaluate`` of :mod:`busopt.sensitivity.global_analysis`); a failed row raises (an index
+    estimator cannot skip one)."""
+    def evaluate(X):
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        out = np.empty((X.shape[0], len(sampler(problem).outputs)))
+        tasks = [(first, X[first : first + chunk]) for first in range(0, X.shape[0], chunk)]
+        for first, result in engine.map(problem, tasks):
+            bad = next((e for e in result.errors if e), None)
+            if bad is not None:
+                raise RuntimeError(f"a sample row failed on {engine.name}: {bad}")
+            out[first : first + result.values.shape[0]] = result.values
+        return out
+    return evaluate
 
 
 class InProcess:
