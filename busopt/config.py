@@ -31,6 +31,7 @@ from .validation import check_keys, check_on_body, number
 from .validity import check_speed
 from .speed_limit_settings import SpeedLimitSettings
 from .sensitivity.settings import SensitivitySettings
+from .sweep.spec import SweepSpec
 
 __all__ = ["ConfigError", "RunConfig", "load_config", "parse_route", "parse_override", "apply_overrides",
            "DEFAULT_ROAD", "DEFAULT_COMPARISONS", "PAPER_REAR_SEAT_CLAIM",
@@ -61,7 +62,7 @@ DEFAULT_COMPARISONS = (
 )
 #: Every top-level table a config may hold; every command accepts all of them.
 SECTIONS = ("bus", "seats", "road", "roads", "run", "comfort", "speed_limit", "optimize", "humps",
-            "sensitivity", "ride")
+            "sensitivity", "ride", "sweep")
 
 _FEATURES = {
     "cosine-section": (CosineSection, {"amplitude", "wavelength", "periods"}),
@@ -118,6 +119,8 @@ class RunConfig:
     defaulted : tuple of str
         The sections the config did not have that a command's own defaults supplied
         (:func:`load_config`'s ``defaults``), for the command to say so.
+    sweep : SweepSpec or None
+        The ``[sweep]`` section of ``busopt sweep``, checked; None when absent.
     """
 
     bus: Bus = field(default_factory=Bus.yutong_zk6105)
@@ -137,6 +140,7 @@ class RunConfig:
     bus_name: str = "yutong-zk6105"
     ride: RideSettings | None = None
     defaulted: tuple = ()
+    sweep: SweepSpec | None = None
 
     @property
     def seat_positions(self) -> tuple:
@@ -332,7 +336,16 @@ def load_config(path=None, *, overrides=(), defaults=None) -> RunConfig:
     humps = HumpSettings.from_table(data.get("humps"))
     return RunConfig(bus, seats, routes[0], routes, model, speeds, tail, options, criterion, extra,
                      speed_limit, optimize, sensitivity, humps, _bus_name(data.get("bus", {})),
-                     RideSettings.from_table(data.get("ride")), defaulted)
+                     RideSettings.from_table(data.get("ride")), defaulted,
+                     _sweep(data.get("sweep"), base_dir))
+
+
+def _sweep(table, base_dir: Path):
+    """``[sweep]`` (None without it); its errors are the file's."""
+    try:
+        return SweepSpec.from_table(table, base_dir)
+    except ParameterError as err:
+        raise ConfigError(str(err)) from None
 
 
 def _read(path: Path) -> dict:
