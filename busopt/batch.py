@@ -28,6 +28,7 @@ from .models import get_model
 from .models.common import parameter_names, seat_mix
 from .peaks import hermite_peak
 from .comfort import running_rms
+from .filtering import filter_samples
 from .phases import crossing_inputs, plan_phases
 from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, stacked_crossing_function, step_key
 
@@ -70,6 +71,11 @@ SPEED_SCAN_RELTOL = {"peak": 1e-5, "weighted_rms": 1e-6, "vdv": 1e-6, "peak_weig
 #: The metrics :meth:`Crossing.comfort` computes from the weighted crossing's closed-form whole-crossing
 #: function (differentiable), and those it computes from the weighted samples (max over time).
 INTEGRAL_METRICS, SHOCK_METRICS = ("weighted_rms", "vdv"), ("peak_weighted", "mtvv")
+#: Crossings filtered at once by :meth:`Crossing.filtered` (bounds the memory: ~0.3 MB per
+#: crossing of 600 samples).
+FILTER_BLOCK = 256
+#: The rows of a crossing the filtered comfort metrics read: the axle accelerations and jerks.
+ACCELERATION_ROWS = ("ddz_front", "ddz_rear", "jerk_front", "jerk_rear")
 #: Output grid of the scans: samples every 0.2 m, at least 11 per phase.
 SPEED_SCAN_SPACING, SPEED_SCAN_MIN_SAMPLES = 0.2, 11
 
@@ -316,18 +322,23 @@ class Crossing:
                 self.route, self.wheelbase, self.tail, self.model, options, self.name)
         return self._scan[reltol]
 
-    def comfort(self, buses, speeds, seats, metric: str) -> np.ndarray:
-        """ISO 2631 metric per seat and crossing, ``(seat, crossing)``, from the weighted crossing
-        (batched, thread-mapped).
+    def comfort(self, buses, speeds, seats, metric: str, filtered: bool = True) -> np.ndarray:
+        """ISO 2631 metric per seat and crossing, ``(seat, crossing)``.
 
-        ``weighted_rms`` and ``vdv`` (whole crossing) come from
-        :func:`busopt.crossing.crossing_comfort_function`; ``peak_weighted`` (max |a_w| [m/s^2]) and
-        ``mtvv`` (max 1 s running r.m.s. of a_w [m/s^2]) from the weighted samples, refined between
-        them as :func:`busopt.comfort.comfort_metrics` does (:meth:`shock`).
+        ``peak_weighted`` (max |a_w| [m/s^2]), ``mtvv`` (max 1 s running r.m.s. of a_w [m/s^2])
+        and ``vdv`` [m/s^1.75] come, by default (``filtered``), from the plain crossings
+        (:meth:`evaluate`, stacked) with the Wk filter applied to their axle accelerations by exact
+        discretisation (:func:`busopt.filtering.filter_samples`), the shock metrics refined
+        between samples as :func:`busopt.comfort.comfort_metrics` does (:meth:`shock`).
+        ``filtered=False``, and ``weighted_rms`` always, integrate the weighted crossing instead
+        (:func:`busopt.crossing.crossing_comfort_function` for the whole-crossing metrics, thread-
+        mapped one crossing per CVODES call).
         """
         buses, speeds = as_batch(buses, speeds)
         if metric in SHOCK_METRICS:
-            return self.shock(buses, speeds, seats, metric)
+            return self.shock(buses, speeds, seats, metric, filtered)
+        if metric == "vdv" and filtered:
+            return self._filtered_vdv(buses, speeds, seats)
         out = np.empty((len(seats), speeds.size))
         chunk = chunk_size(speeds.size)
         fn = _comfort_batch(self.model, self.structure, self.options.weighted_integrator_key, tuple(seats), chunk)
@@ -341,11 +352,48 @@ class Crossing:
             interrupt.check()
         return out
 
-    def shock(self, buses, speeds, seats, metric: str) -> np.ndarray:
+    def filtered(self, buses, speeds):
+        """``(i, j, F)`` per block of at most :data:`FILTER_BLOCK` crossings: ``F`` the Wk filter
+        of the axle accelerations of crossings ``i:j`` (:func:`busopt.filtering.filter_samples`,
+        series front then rear), from :meth:`evaluate` (stacked)."""
+        buses, speeds = as_batch(buses, speeds)
+        for i in range(0, speeds.size, FILTER_BLOCK):
+            j = min(i + FILTER_BLOCK, speeds.size)
+            Y = self.evaluate(buses[:, i:j], speeds[i:j], ACCELERATION_ROWS)
+            a = np.stack([Y[self.rows["ddz_front"]], Y[self.rows["ddz_rear"]]])
+            da = np.stack([Y[self.rows["jerk_front"]], Y[self.rows["jerk_rear"]]])
+            yield i, j, filter_samples("Wk", self.times(speeds[i:j]), a, da, self.runs)
+
+    def _filtered_vdv(self, buses, speeds, seats) -> np.ndarray:
+        """``vdv`` per seat and crossing from :meth:`filtered`: ``(int a_w^4 dt)^(1/4)``, the seat's
+        a_w at the quadrature nodes the rigid-body mix of the axles'."""
+        w = np.asarray(seats, dtype=float) / self.wheelbase
+        out = np.empty((len(seats), speeds.size))
+        for i, j, F in self.filtered(buses, speeds):
+            for k, x in enumerate(w):
+                aw = seat_mix(F.nodes[0], F.nodes[1], x)
+                out[k, i:j] = F.running_integral(aw**4)[:, -1] ** 0.25
+        return out
+
+    def _shock_rows(self, buses, speeds, filtered: bool):
+        """``(i, j, Y)`` per block: ``Y[row, crossing, sample]`` the rows :data:`_SHOCK_ROWS` then the
+        integrals :data:`_SHOCK_INTEGRALS` of crossings ``i:j``, filtered or from the weighted
+        crossing."""
+        if filtered:
+            for i, j, F in self.filtered(buses, speeds):
+                products = [F.running_integral(F.nodes[p] * F.nodes[q]) for p, q in ((0, 0), (0, 1), (1, 1))]
+                yield i, j, np.stack([F.aw[0], F.aw[1], F.daw[0], F.daw[1], *products])
+            return
+        chunk = chunk_size(speeds.size)
+        batch = _shock_batch(self.model, self.structure, self.options.weighted_integrator_key, chunk)
+        for i, j, B, V in padded_chunks(buses, speeds, chunk):
+            yield i, j, call_cvodes(batch, f"weighted crossings of {self.name}", B, V, self.road)[:, : j - i]
+
+    def shock(self, buses, speeds, seats, metric: str, filtered: bool = True) -> np.ndarray:
         """``peak_weighted`` or ``mtvv`` per seat and crossing, ``(seat, crossing)``.
 
-        The weighted crossing (mapped over the crossings, in chunks) gives a_w and its exact rate
-        at both axle points and the running ``int a_w^2`` products; a seat's are their rigid-body
+        a_w and its exact rate at both axle points and the running ``int a_w^2`` products (filtered,
+        :meth:`filtered`, or from the weighted crossing); a seat's are their rigid-body
         interpolation (:func:`busopt.crossing.seat_integrals`). ``peak_weighted``: the Hermite-
         refined max |a_w| (:func:`busopt.peaks.hermite_peak`); ``mtvv``: the max of the 1 s
         running mean square (:func:`busopt.comfort.running_rms`, cubic Hermite of the integral
@@ -357,10 +405,7 @@ class Crossing:
         u = 1 - w
         t_all = self.times(speeds)
         out = np.empty((len(seats), speeds.size))
-        chunk = chunk_size(speeds.size)
-        batch = _shock_batch(self.model, self.structure, self.options.weighted_integrator_key, chunk)
-        for i, j, B, V in padded_chunks(buses, speeds, chunk):
-            Y = call_cvodes(batch, f"weighted crossings of {self.name}", B, V, self.road)
+        for i, j, Y in self._shock_rows(buses, speeds, filtered):
             for k in range(j - i):
                 aw_f, aw_r, daw_f, daw_r, i_ff, i_fr, i_rr = Y[:, k, :]
                 aw, daw = seat_mix(aw_f, aw_r, w), seat_mix(daw_f, daw_r, w)

@@ -84,12 +84,15 @@ def test_peak_weighted_and_mtvv_match_the_exact_oracle(speed):
         for k, x in enumerate(SEATS):
             assert got_peak[k] == pytest.approx(want_peak[x], rel=rel), (x, options.sample_spacing)
             assert got_mtvv[k] == pytest.approx(want_mtvv[x], rel=rel), (x, options.sample_spacing)
-    # the speed-limit batch and comfort_metrics (summary.json) are the same numbers
+    # the batch's in-model path and comfort_metrics (summary.json) are the same numbers; the
+    # filtered batch (the default, above against the oracle) is tests/test_filtering.py's
     res = simulate(CITY, Route.single(TABLE, "table"), speed, seats=SEATS, tail=TAIL, comfort=True)
+    model_peak = crossing.comfort(bus, [speed], SEATS, "peak_weighted", filtered=False)[:, 0]
+    model_mtvv = crossing.comfort(bus, [speed], SEATS, "mtvv", filtered=False)[:, 0]
     for k, x in enumerate(SEATS):
         m = comfort_metrics(res, f"seat@{x}")
-        assert m["peak_weighted_acceleration"] == pytest.approx(got_peak[k], rel=1e-9)
-        assert m["mtvv"] == pytest.approx(got_mtvv[k], rel=1e-9)
+        assert m["peak_weighted_acceleration"] == pytest.approx(model_peak[k], rel=1e-9)
+        assert m["mtvv"] == pytest.approx(model_mtvv[k], rel=1e-9)
         assert m["mtvv"] > m["weighted_rms"]  # a shock: the running r.m.s. above the whole crossing's
 
 
