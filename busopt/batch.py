@@ -28,7 +28,7 @@ from .models import get_model
 from .models.common import parameter_names, seat_mix
 from .peaks import hermite_peak
 from .comfort import running_rms
-from .filtering import filter_samples
+from .filtering import GAUSS_NODES, filter_samples
 from .phases import crossing_inputs, plan_phases
 from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, stacked_crossing_function, step_key
 
@@ -66,8 +66,12 @@ SCAN_RELTOL = 1e-6
 #: (undamped) and the city bus, 1-20 m/s: within 2.7e-3 relative of the run's criterion (reltol
 #: 1e-6 on the run's grid: 4.2e-3), in 0.6 of the time (42 ms against 67 ms for 77 speeds). The
 #: ISO metrics keep reltol 1e-6: at 1e-5 a_w was 14 % off at 2 m/s on the undamped bus (0.02
-#: m/s^2; within 0.4 % from 0.1 m/s^2 up).
-SPEED_SCAN_RELTOL = {"peak": 1e-5, "weighted_rms": 1e-6, "vdv": 1e-6, "peak_weighted": 1e-6, "mtvv": 1e-6}
+#: m/s^2; within 0.4 % from 0.1 m/s^2 up). That holds for ``weighted_rms`` (the weighted crossing);
+#: ``peak_weighted``, ``mtvv`` and ``vdv`` filter the plain crossing's accelerations
+#: (:meth:`Crossing.comfort`) and scan at 1e-5 like ``peak``: on three catalogue humps, both
+#: presets, 1-20 m/s, the scan at 1e-5 and at 1e-6 differed from the run by the same amounts
+#: (the scan's grid sets them), measured.
+SPEED_SCAN_RELTOL = {"peak": 1e-5, "weighted_rms": 1e-6, "vdv": 1e-5, "peak_weighted": 1e-5, "mtvv": 1e-5}
 #: The metrics :meth:`Crossing.comfort` computes from the weighted crossing's closed-form whole-crossing
 #: function (differentiable), and those it computes from the weighted samples (max over time).
 INTEGRAL_METRICS, SHOCK_METRICS = ("weighted_rms", "vdv"), ("peak_weighted", "mtvv")
@@ -352,7 +356,7 @@ class Crossing:
             interrupt.check()
         return out
 
-    def filtered(self, buses, speeds):
+    def filtered(self, buses, speeds, nodes: int = GAUSS_NODES):
         """``(i, j, F)`` per block of at most :data:`FILTER_BLOCK` crossings: ``F`` the Wk filter
         of the axle accelerations of crossings ``i:j`` (:func:`busopt.filtering.filter_samples`,
         series front then rear), from :meth:`evaluate` (stacked)."""
@@ -362,7 +366,7 @@ class Crossing:
             Y = self.evaluate(buses[:, i:j], speeds[i:j], ACCELERATION_ROWS)
             a = np.stack([Y[self.rows["ddz_front"]], Y[self.rows["ddz_rear"]]])
             da = np.stack([Y[self.rows["jerk_front"]], Y[self.rows["jerk_rear"]]])
-            yield i, j, filter_samples("Wk", self.times(speeds[i:j]), a, da, self.runs)
+            yield i, j, filter_samples("Wk", self.times(speeds[i:j]), a, da, self.runs, nodes)
 
     def _filtered_vdv(self, buses, speeds, seats) -> np.ndarray:
         """``vdv`` per seat and crossing from :meth:`filtered`: ``(int a_w^4 dt)^(1/4)``, the seat's
@@ -375,13 +379,14 @@ class Crossing:
                 out[k, i:j] = F.running_integral(aw**4)[:, -1] ** 0.25
         return out
 
-    def _shock_rows(self, buses, speeds, filtered: bool):
+    def _shock_rows(self, buses, speeds, filtered: bool, integrals: bool = True):
         """``(i, j, Y)`` per block: ``Y[row, crossing, sample]`` the rows :data:`_SHOCK_ROWS` then the
         integrals :data:`_SHOCK_INTEGRALS` of crossings ``i:j``, filtered or from the weighted
-        crossing."""
+        crossing (filtered without ``integrals``: those rows are zeros)."""
         if filtered:
-            for i, j, F in self.filtered(buses, speeds):
-                products = [F.running_integral(F.nodes[p] * F.nodes[q]) for p, q in ((0, 0), (0, 1), (1, 1))]
+            for i, j, F in self.filtered(buses, speeds, GAUSS_NODES if integrals else 0):
+                pairs = ((0, 0), (0, 1), (1, 1)) if integrals else ()
+                products = [F.running_integral(F.nodes[p] * F.nodes[q]) for p, q in pairs] or [np.zeros_like(F.aw[0])] * 3
                 yield i, j, np.stack([F.aw[0], F.aw[1], F.daw[0], F.daw[1], *products])
             return
         chunk = chunk_size(speeds.size)
@@ -401,21 +406,20 @@ class Crossing:
         road after the last feature once the motion has died out there.
         """
         buses, speeds = as_batch(buses, speeds)
-        w = (np.asarray(seats, dtype=float) / self.wheelbase)[:, None]
+        w = (np.asarray(seats, dtype=float) / self.wheelbase)[:, None, None]
         u = 1 - w
         t_all = self.times(speeds)
         out = np.empty((len(seats), speeds.size))
-        for i, j, Y in self._shock_rows(buses, speeds, filtered):
-            for k in range(j - i):
-                aw_f, aw_r, daw_f, daw_r, i_ff, i_fr, i_rr = Y[:, k, :]
-                aw, daw = seat_mix(aw_f, aw_r, w), seat_mix(daw_f, daw_r, w)
-                t = t_all[i + k]
-                if metric == "peak_weighted":
-                    out[:, i + k] = hermite_peak(t, aw, daw, self.runs)
-                else:
-                    integral = u * u * i_ff + 2 * u * w * i_fr + w * w * i_rr
-                    g, dg = running_rms(t, aw, daw, integral)
-                    out[:, i + k] = np.sqrt(np.maximum(hermite_peak(t, g, dg, self.runs), 0.0))
+        for i, j, Y in self._shock_rows(buses, speeds, filtered, metric == "mtvv"):
+            aw_f, aw_r, daw_f, daw_r, i_ff, i_fr, i_rr = Y  # (crossing, sample) each
+            aw, daw = seat_mix(aw_f, aw_r, w), seat_mix(daw_f, daw_r, w)  # (seat, crossing, sample)
+            t = t_all[i:j]
+            if metric == "peak_weighted":
+                out[:, i:j] = hermite_peak(t, aw, daw, self.runs)
+            else:
+                integral = u * u * i_ff + 2 * u * w * i_fr + w * w * i_rr
+                g, dg = running_rms(t, aw, daw, integral)
+                out[:, i:j] = np.sqrt(np.maximum(hermite_peak(t, g, dg, self.runs), 0.0))
             interrupt.check()
         return out
 

@@ -144,8 +144,9 @@ def running_rms(t, aw, daw, integral, tau: float = _TAU):
 
     Parameters
     ----------
-    t : ndarray (N,)
-        Sample times [s], non-decreasing (phase boundaries repeated).
+    t : ndarray (N,) or (..., N)
+        Sample times [s], non-decreasing (phase boundaries repeated); or one grid per row (a
+        batch of crossings at different speeds), broadcast against ``aw``.
     aw, daw : ndarray (..., N)
         Weighted acceleration [m/s^2] and its rate [m/s^3] at the samples.
     integral : ndarray (..., N)

@@ -37,7 +37,7 @@ from .weighting import weighting_state_space
 __all__ = ["GAUSS_NODES", "FilteredSamples", "phi_functions", "filter_samples"]
 
 #: Gauss-Legendre nodes per sample interval for the integrals of functions of ``a_w``.
-GAUSS_NODES = 4
+GAUSS_NODES = 8
 #: Below this ``|x|`` the ``phi`` functions are summed as their Taylor series (the recurrence
 #: loses ``1 / |x|`` per step there).
 _SERIES_BELOW = 1.0
@@ -71,13 +71,26 @@ def phi_functions(x: np.ndarray, order: int) -> np.ndarray:
 
 @functools.lru_cache(maxsize=None)
 def _modes(name: str) -> tuple:
-    """``(lambda, C V, V^-1 B, C B)`` of the weighting ``name`` (numpy; read-only)."""
+    """``(lambda, C V, V^-1 B, C B)`` of the weighting ``name``, one mode of each complex pair
+    (``Im lambda > 0``: the other's response is the conjugate, so ``a_w = 2 Re(C V q)``)."""
     A, B, C, _ = weighting_state_space(name)
     lam, V = np.linalg.eig(A)
-    out = (lam, (C @ V)[0], np.linalg.solve(V, B)[:, 0], float((C @ B)[0, 0]))
+    upper = lam.imag > 0
+    if 2 * upper.sum() != lam.size:  # Wk and Wf: four pairs each
+        raise ValueError(f"weighting {name!r} has a real pole: its modes are not pairs")
+    out = (lam[upper], 2.0 * (C @ V)[0, upper], np.linalg.solve(V, B)[upper, 0], float((C @ B)[0, 0]))
     for array in out[:3]:
         array.setflags(write=False)
     return out
+
+
+def _interleaved(M: np.ndarray, axis: int) -> np.ndarray:
+    """Real ``[Re, -Im]`` rows of complex ``M`` interleaved along ``axis``: a complex array viewed
+    as floats times it is ``Re(q M)`` (one real matrix product)."""
+    out = np.stack([M.real, -M.imag], axis=axis + 1)
+    shape = list(M.shape)
+    shape[axis] *= 2
+    return out.reshape(shape)
 
 
 @functools.lru_cache(maxsize=None)
@@ -88,13 +101,13 @@ def _gauss(nodes: int) -> tuple:
 
 
 def _input_map(s: np.ndarray, z: np.ndarray, beta: np.ndarray) -> np.ndarray:
-    """``G[..., node, mode, m]``: the response of each mode at ``s`` (nodes) to the ``m``-th
+    """``G[..., node, m, mode]``: the response of each mode at ``s`` (nodes) to the ``m``-th
     ``s``-derivative of the input at 0, ``beta h s^(m+1) phi_(m+1)(z s)`` with ``z = lambda h``
     (``beta`` already times ``h``)."""
     zs = z[..., None, :] * s[:, None]
     phi = phi_functions(zs, 4)[..., 1:]
     powers = s[:, None, None] ** np.arange(1, 5)
-    return beta[..., None, :, None] * powers * phi
+    return np.swapaxes(beta[..., None, :, None] * powers * phi, -1, -2)
 
 
 @dataclass(frozen=True)
@@ -143,7 +156,7 @@ def filter_samples(name: str, t: np.ndarray, a: np.ndarray, da: np.ndarray, runs
         The phases: between runs the input may jump (the interval from one run's last sample to
         the next run's first has length 0 and carries the filter state).
     nodes : int
-        Gauss-Legendre nodes per interval.
+        Gauss-Legendre nodes per interval (0: a_w at the samples only, no integrals).
 
     Returns
     -------
@@ -153,36 +166,40 @@ def filter_samples(name: str, t: np.ndarray, a: np.ndarray, da: np.ndarray, runs
     reads top to bottom (the mode algebra is the module docstring's).
     """
     lam, cv, vib, cb = _modes(name)
-    s_nodes, w_nodes = _gauss(nodes)
+    s_nodes, w_nodes = _gauss(max(nodes, 1))
     n_series, n_cross, n = a.shape
     q = np.zeros((n_series, n_cross, lam.size), dtype=complex)  # the modes, at rest
     aw, daw = np.empty(a.shape), np.empty(a.shape)
     values = np.zeros((n_series, n_cross, n - 1, nodes))
     weights = np.zeros((n_cross, n - 1, nodes))
+    outputs = _interleaved(np.stack([cv, cv * lam], axis=-1), 0)  # (2 modes, 2): a_w, its rate
     for run in runs:
         k0, k1 = run.start, run.stop
         h = (t[:, k0 + 1] - t[:, k0])  # (C,) uniform in the phase
         z, beta = lam * h[:, None], vib * h[:, None]
         mu = np.exp(z)  # (C, modes)
-        step = _input_map(np.ones(1), z, beta)[:, 0]  # (C, modes, 4)
-        inner = _input_map(s_nodes, z, beta)  # (C, nodes, modes, 4)
-        decay = np.exp(z[:, None, :] * s_nodes[:, None])  # (C, nodes, modes)
+        maps = _input_map(np.concatenate([[1.0], s_nodes[:nodes]]), z, beta)  # (C, 1 + nodes, 4, modes)
         # The cubic in s of every interval, as its derivatives at s = 0: (S, C, k, 4).
         f0, f1 = a[..., k0:k1 - 1], a[..., k0 + 1:k1]
         m0, m1 = da[..., k0:k1 - 1] * h[:, None], da[..., k0 + 1:k1] * h[:, None]
         c3, c2, c1 = hermite_coefficients(f0, f1, m0, m1)
         p = np.stack([f0, c1, 2 * c2, 6 * c3], axis=-1)
-        forcing = p @ step.transpose(0, 2, 1)  # (S, C, k, modes)
+        # p times the complex map as one real product: [Re, Im] interleaved, viewed as complex.
+        step = np.stack([maps[:, 0].real, maps[:, 0].imag], axis=-1).reshape(n_cross, 4, -1)
+        forcing = (p @ step).view(complex)  # (S, C, k, modes)
         Q = np.empty((n_series, n_cross, k1 - k0, lam.size), dtype=complex)
         Q[:, :, 0] = q
         for k in range(k1 - k0 - 1):
             q = mu * q + forcing[:, :, k]
             Q[:, :, k + 1] = q
-        aw[..., k0:k1] = np.real(Q @ cv)
-        daw[..., k0:k1] = np.real(Q @ (cv * lam)) + cb * a[..., k0:k1]
-        # a_w at the nodes: the modes carried from the interval's start plus the cubic's response.
-        carried = Q[:, :, :-1] @ (decay * cv).transpose(0, 2, 1)  # (S, C, k, nodes)
-        driven = p @ np.real(np.einsum("cijm,j->cmi", inner, cv))
-        values[:, :, k0:k1 - 1] = np.real(carried) + driven
-        weights[:, k0:k1 - 1] = h[:, None, None] * w_nodes
+        both = Q.view(float) @ outputs  # (S, C, k + 1, 2)
+        aw[..., k0:k1] = both[..., 0]
+        daw[..., k0:k1] = both[..., 1] + cb * a[..., k0:k1]
+        if nodes:
+            # a_w at the nodes: the modes carried from the interval's start plus the cubic's response.
+            carried = _interleaved(np.exp(z[:, None, :] * s_nodes[:, None]) * cv, 2)  # (C, nodes, 2 modes)
+            driven = np.real(maps[:, 1:] @ cv)  # (C, nodes, 4)
+            values[:, :, k0:k1 - 1] = Q[:, :, :-1].view(float) @ carried.transpose(0, 2, 1) \
+                + p @ driven.transpose(0, 2, 1)
+            weights[:, k0:k1 - 1] = h[:, None, None] * w_nodes
     return FilteredSamples(aw, daw, values, weights)

@@ -49,14 +49,29 @@ def hermite_interpolate(t: np.ndarray, f: np.ndarray, df: np.ndarray, s):
     """Cubic Hermite interpolant of (f, f') at times ``s`` (any shape), per interval of ``t``.
 
     ``t`` [s] may repeat a value (phase boundaries): the interval taken is always one of positive
-    length. Before ``t[0]`` the value is 0 (the bus at rest before the crossing).
+    length. Before ``t[0]`` the value is 0 (the bus at rest before the crossing). ``t`` may also
+    hold one grid per row, ``(..., N)`` broadcast against ``f``, with ``s`` of ``t``'s shape (each
+    row's times looked up on its own grid).
     """
-    n = t.size
-    k = np.clip(np.searchsorted(t, s, side="right") - 1, 0, n - 2)
-    h = t[k + 1] - t[k]
-    h00, h10, h01, h11 = hermite_basis((s - t[k]) / h)
-    value = h00 * f[..., k] + h10 * h * df[..., k] + h01 * f[..., k + 1] + h11 * h * df[..., k + 1]
-    return np.where(s <= t[0], 0.0, value)
+    t = np.asarray(t)
+    n = t.shape[-1]
+    if t.ndim == 1:
+        k = np.clip(np.searchsorted(t, s, side="right") - 1, 0, n - 2)
+        h = t[k + 1] - t[k]
+        h00, h10, h01, h11 = hermite_basis((s - t[k]) / h)
+        value = h00 * f[..., k] + h10 * h * df[..., k] + h01 * f[..., k + 1] + h11 * h * df[..., k + 1]
+        return np.where(s <= t[0], 0.0, value)
+    rows, times = t.reshape(-1, n), np.reshape(s, (-1, n))
+    k = np.stack([np.searchsorted(row, at, side="right") for row, at in zip(rows, times)]).reshape(t.shape)
+    k = np.clip(k - 1, 0, n - 2)
+
+    def at(g, i):
+        return np.take_along_axis(g, np.broadcast_to(i, np.broadcast_shapes(g.shape, i.shape)), axis=-1)
+
+    t0, h = at(t, k), at(t, k + 1) - at(t, k)
+    h00, h10, h01, h11 = hermite_basis((s - t0) / h)
+    value = h00 * at(f, k) + h10 * h * at(df, k) + h01 * at(f, k + 1) + h11 * h * at(df, k + 1)
+    return np.where(s <= t[..., :1], 0.0, value)
 
 
 def hermite_peak(t: np.ndarray, f: np.ndarray, df: np.ndarray, runs: list[slice]):
