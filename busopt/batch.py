@@ -326,7 +326,11 @@ class Crossing:
                 self.route, self.wheelbase, self.tail, self.model, options, self.name)
         return self._scan[reltol]
 
-    def comfort(self, buses, speeds, seats, metric: str, filtered: bool = True) -> np.ndarray:
+    #: The default of ``filtered`` in :meth:`comfort` and :meth:`shock` (False: the in-model weighted
+    #: crossing for every metric, the benchmarks' baseline in the same process).
+    FILTERED = True
+
+    def comfort(self, buses, speeds, seats, metric: str, filtered: bool | None = None) -> np.ndarray:
         """ISO 2631 metric per seat and crossing, ``(seat, crossing)``.
 
         ``peak_weighted`` (max |a_w| [m/s^2]), ``mtvv`` (max 1 s running r.m.s. of a_w [m/s^2])
@@ -339,6 +343,7 @@ class Crossing:
         mapped one crossing per CVODES call).
         """
         buses, speeds = as_batch(buses, speeds)
+        filtered = self.FILTERED if filtered is None else filtered
         if metric in SHOCK_METRICS:
             return self.shock(buses, speeds, seats, metric, filtered)
         if metric == "vdv" and filtered:
@@ -394,7 +399,7 @@ class Crossing:
         for i, j, B, V in padded_chunks(buses, speeds, chunk):
             yield i, j, call_cvodes(batch, f"weighted crossings of {self.name}", B, V, self.road)[:, : j - i]
 
-    def shock(self, buses, speeds, seats, metric: str, filtered: bool = True) -> np.ndarray:
+    def shock(self, buses, speeds, seats, metric: str, filtered: bool | None = None) -> np.ndarray:
         """``peak_weighted`` or ``mtvv`` per seat and crossing, ``(seat, crossing)``.
 
         a_w and its exact rate at both axle points and the running ``int a_w^2`` products (filtered,
@@ -406,6 +411,7 @@ class Crossing:
         road after the last feature once the motion has died out there.
         """
         buses, speeds = as_batch(buses, speeds)
+        filtered = self.FILTERED if filtered is None else filtered
         w = (np.asarray(seats, dtype=float) / self.wheelbase)[:, None, None]
         u = 1 - w
         t_all = self.times(speeds)

@@ -1,0 +1,146 @@
+#!/usr/bin/env python
+"""The filtered comfort metrics (``busopt/filtering.py``) against the in-model weighted crossing.
+
+``Crossing.comfort`` computes ``peak_weighted``, ``mtvv`` and ``vdv`` from the plain (stacked)
+crossings with the Wk filter applied to their sampled axle accelerations by exact discretisation;
+the baseline, in this same process, is the path it replaces: the weighted crossing (bus + 32 filter
+states + 14 integrals, CVODES BDF) thread-mapped one crossing per call, and its speed scans at
+reltol 1e-6 (``Crossing.FILTERED = False``, ``SPEED_SCAN_RELTOL`` as before).
+
+Cases (median of interleaved repeats, ``baseline.py``):
+
+``speed_limit``
+    ``speed_limits()`` of the city bus over the UK 75 mm round-top hump (the catalogue's), 1-20 m/s,
+    for each metric (MTVV <= 0.63, peak |a_w| <= 0.5 g, VDV <= 1 m/s^1.75) and model (``halfcar``,
+    ``halfcar4``), warm: seconds each way, the ratio, and the two limits found.
+``design_scan``
+    The optimiser's design scan (``Run.scan``, 13 x 13 designs, 4 speeds) with the ``comfort``
+    objective under VDV <= 1 m/s^1.75 (the optimiser bounds peak, weighted_rms and vdv), city bus on the same hump.
+``sobol``
+    ``CrossingSampler.evaluate`` of 1000 samples (``--quick``: 64) of (mass, k_rear, speed 3-8 m/s),
+    criterion VDV at the rear seat: the cost of a Sobol run's crossings.
+
+Usage::
+
+    python benchmarks/bench_filtered.py             # a few minutes
+    python benchmarks/bench_filtered.py --quick --json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+for _p in (ROOT, ROOT / "tests"):
+    if str(_p) not in sys.path:
+        sys.path.insert(0, str(_p))
+
+import numpy as np  # noqa: E402
+
+from busopt import batch  # noqa: E402
+from busopt.bus import Bus  # noqa: E402
+from busopt.comfort import G, ComfortCriterion  # noqa: E402
+from busopt.humps import standard_hump  # noqa: E402
+from busopt.optimize.design import OptimizeInputs  # noqa: E402
+from busopt.optimize.run import Run  # noqa: E402
+from busopt.optimize.settings import OptimizeSettings  # noqa: E402
+from busopt.road import Route  # noqa: E402
+from busopt.sensitivity.samples import Criterion, CrossingSampler  # noqa: E402
+from busopt.speed_limit import speed_limits  # noqa: E402
+from busopt.speed_limit_settings import SpeedLimitSettings  # noqa: E402
+from baseline import time_interleaved  # noqa: E402
+
+BUS = Bus.city_bus_12m()
+ROUTE = Route.single(standard_hump("uk-round-top-75").feature, "uk-round-top-75")
+CRITERIA = (ComfortCriterion("mtvv", 0.63), ComfortCriterion("peak_weighted", 0.5 * G), ComfortCriterion("vdv", 1.0))
+#: The scan tolerances of the in-model path (before the filtered metrics scanned at 1e-5).
+IN_MODEL_SCAN_RELTOL = {**batch.SPEED_SCAN_RELTOL, "vdv": 1e-6, "peak_weighted": 1e-6, "mtvv": 1e-6}
+GOAL = "one speed limit <= 0.1 s (issue 14), <= 20 ms (issue 19)"
+
+
+def _in_model(call):
+    """``call`` run on the in-model weighted crossing, scans at the old tolerances."""
+    def run():
+        saved = dict(batch.SPEED_SCAN_RELTOL)
+        batch.Crossing.FILTERED = False
+        batch.SPEED_SCAN_RELTOL.update(IN_MODEL_SCAN_RELTOL)
+        try:
+            return call()
+        finally:
+            batch.Crossing.FILTERED = True
+            batch.SPEED_SCAN_RELTOL.update(saved)
+    return run
+
+
+def _both(call, repeats: int) -> dict:
+    calls = {"filtered": call, "in_model": _in_model(call)}
+    values = {name: fn() for name, fn in calls.items()}  # warm: every function built
+    times = time_interleaved(calls, repeats, 0.0, min(repeats, 3))
+    out = {name: {"median_s": float(np.median(t)), "repeats": len(t)} for name, t in times.items()}
+    out["ratio"] = out["in_model"]["median_s"] / out["filtered"]["median_s"]
+    return out, values
+
+
+def speed_limit_case(repeats: int) -> list:
+    rows = []
+    for model in ("halfcar", "halfcar4"):
+        for criterion in CRITERIA:
+            settings = SpeedLimitSettings(metric=criterion.metric, limit=criterion.limit)
+
+            def call(settings=settings, criterion=criterion, model=model):
+                road = speed_limits(BUS, [ROUTE], settings, model=model, criterion=criterion).roads[0]
+                return road.recommended_limit
+
+            out, limits = _both(call, repeats)
+            rows.append({"model": model, "criterion": criterion.describe(), **out,
+                         "limit_filtered": limits["filtered"], "limit_in_model": limits["in_model"]})
+    return rows
+
+
+def design_scan_case(repeats: int) -> dict:
+    inputs = OptimizeInputs(bus=BUS, routes=(ROUTE,), speeds=(2.0, 3.0, 4.0, 5.0), tail=20.0,
+                            criterion=ComfortCriterion("vdv", 1.0))
+    run = Run(inputs, OptimizeSettings(objective="comfort"), progress=lambda line: None)
+    out, _ = _both(run.scan, repeats)
+    out["crossings"] = int(run.scan()["crossings"])
+    return out
+
+
+def sobol_case(n: int, repeats: int) -> dict:
+    sampler = CrossingSampler(BUS, ROUTE, ("mass", "k_rear", "speed"), (Criterion("vdv", 8.8),))
+    rng = np.random.default_rng(1)
+    lo, hi = np.array([11000.0, 0.9 * BUS.k_rear, 3.0]), np.array([17000.0, 1.1 * BUS.k_rear, 8.0])
+    X = lo + (hi - lo) * rng.random((n, 3))
+    out, values = _both(lambda: sampler.evaluate(X), repeats)
+    out["samples"] = n
+    out["worst_relative_difference"] = float(np.max(np.abs(values["filtered"] / values["in_model"] - 1)))
+    return out
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="one repeat, 64 Sobol samples (for the tests)")
+    parser.add_argument("--json", action="store_true", help="print the results as JSON instead of the summary")
+    args = parser.parse_args(argv)
+    repeats = 1 if args.quick else 3
+    result = {"goal": GOAL, "speed_limit": speed_limit_case(repeats), "design_scan": design_scan_case(repeats),
+              "sobol": sobol_case(64 if args.quick else 1000, 1)}
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        for row in result["speed_limit"]:
+            print(f"speed limit {row['model']:9s} {row['criterion']:28s} filtered {row['filtered']['median_s']:.3f} s, "
+                  f"in-model {row['in_model']['median_s']:.3f} s ({row['ratio']:.1f}x); limits "
+                  f"{row['limit_filtered']:.4f} / {row['limit_in_model']:.4f} m/s")
+        for name in ("design_scan", "sobol"):
+            r = result[name]
+            print(f"{name}: filtered {r['filtered']['median_s']:.2f} s, in-model {r['in_model']['median_s']:.2f} s "
+                  f"({r['ratio']:.1f}x)" + (f", worst difference {r['worst_relative_difference']:.1e}" if name == "sobol" else ""))
+    return result
+
+
+if __name__ == "__main__":
+    main()
