@@ -16,6 +16,10 @@ Cases (median of interleaved repeats, ``baseline.py``):
 ``design_scan``
     The optimiser's design scan (``Run.scan``, 13 x 13 designs, 4 speeds) with the ``comfort``
     objective under VDV <= 1 m/s^1.75 (the optimiser bounds peak, weighted_rms and vdv), city bus on the same hump.
+``hump_table``
+    ``hump_speed_limits`` (``halfcar4``) over three catalogue humps (``--quick``: one), the city bus
+    in its three load cases and the Yutong, under peak |a| <= 0.5 g and the three criteria above
+    (16 limits per hump), once each way; the worst difference of the limits.
 ``sobol``
     ``CrossingSampler.evaluate`` of 1000 samples (``--quick``: 64) of (mass, k_rear, speed 3-8 m/s),
     criterion VDV at the rear seat: the cost of a Sobol run's crossings.
@@ -43,7 +47,9 @@ import numpy as np  # noqa: E402
 from busopt import batch  # noqa: E402
 from busopt.bus import Bus  # noqa: E402
 from busopt.comfort import G, ComfortCriterion  # noqa: E402
+from busopt.hump_limits import hump_speed_limits  # noqa: E402
 from busopt.humps import standard_hump  # noqa: E402
+from busopt.load_cases import preset_load_cases  # noqa: E402
 from busopt.optimize.design import OptimizeInputs  # noqa: E402
 from busopt.optimize.run import Run  # noqa: E402
 from busopt.optimize.settings import OptimizeSettings  # noqa: E402
@@ -58,25 +64,37 @@ ROUTE = Route.single(standard_hump("uk-round-top-75").feature, "uk-round-top-75"
 CRITERIA = (ComfortCriterion("mtvv", 0.63), ComfortCriterion("peak_weighted", 0.5 * G), ComfortCriterion("vdv", 1.0))
 #: The scan tolerances of the in-model path (before the filtered metrics scanned at 1e-5).
 IN_MODEL_SCAN_RELTOL = {**batch.SPEED_SCAN_RELTOL, "vdv": 1e-6, "peak_weighted": 1e-6, "mtvv": 1e-6}
+#: The hump table's humps (``--quick``: the first): a round-top, a table, a sinusoidal hump.
+HUMPS = ("uk-round-top-75", "uk-table-75-1in10", "be-sinusoidal-120")
 GOAL = "one speed limit <= 0.1 s (issue 14), <= 20 ms (issue 19)"
 
 
 def _in_model(call):
-    """``call`` run on the in-model weighted crossing, scans at the old tolerances."""
+    """``call`` run as before: the in-model weighted crossing, scans at the old tolerances, no
+    remembered batches (``batch.RECENT_BATCHES = 0``)."""
     def run():
-        saved = dict(batch.SPEED_SCAN_RELTOL)
-        batch.Crossing.FILTERED = False
+        saved = dict(batch.SPEED_SCAN_RELTOL), batch.RECENT_BATCHES
+        batch.Crossing.FILTERED, batch.RECENT_BATCHES = False, 0
         batch.SPEED_SCAN_RELTOL.update(IN_MODEL_SCAN_RELTOL)
+        batch.forget_batches()
         try:
             return call()
         finally:
-            batch.Crossing.FILTERED = True
-            batch.SPEED_SCAN_RELTOL.update(saved)
+            batch.Crossing.FILTERED, batch.RECENT_BATCHES = True, saved[1]
+            batch.SPEED_SCAN_RELTOL.update(saved[0])
+    return run
+
+
+def _filtered(call):
+    """``call`` as now, starting with no remembered batches (each repeat scans afresh)."""
+    def run():
+        batch.forget_batches()
+        return call()
     return run
 
 
 def _both(call, repeats: int) -> dict:
-    calls = {"filtered": call, "in_model": _in_model(call)}
+    calls = {"filtered": _filtered(call), "in_model": _in_model(call)}
     values = {name: fn() for name, fn in calls.items()}  # warm: every function built
     times = time_interleaved(calls, repeats, 0.0, min(repeats, 3))
     out = {name: {"median_s": float(np.median(t)), "repeats": len(t)} for name, t in times.items()}
@@ -109,6 +127,24 @@ def design_scan_case(repeats: int) -> dict:
     return out
 
 
+def hump_table_case(names: tuple) -> dict:
+    """``hump_speed_limits`` (halfcar4) over ``names`` for the city bus (empty, seated, full) and the
+    Yutong under the four criteria: once each way."""
+    buses = [(name, case, bus) for name in ("city-bus-12m", "yutong-zk6105")
+             for case, bus in preset_load_cases(name).items()]
+    criteria = (ComfortCriterion("peak", 0.5 * G),) + CRITERIA
+
+    def call():
+        table = hump_speed_limits(buses, criteria, names)
+        return [r.recommended_limit for r in table.records]
+
+    out, limits = _both(call, 1)
+    pairs = [(a, b) for a, b in zip(limits["filtered"], limits["in_model"]) if a is not None and b is not None]
+    out["limits"] = len(limits["filtered"])
+    out["worst_limit_difference"] = max(abs(a - b) for a, b in pairs)
+    return out
+
+
 def sobol_case(n: int, repeats: int) -> dict:
     sampler = CrossingSampler(BUS, ROUTE, ("mass", "k_rear", "speed"), (Criterion("vdv", 8.8),))
     rng = np.random.default_rng(1)
@@ -127,7 +163,8 @@ def main(argv=None) -> dict:
     args = parser.parse_args(argv)
     repeats = 1 if args.quick else 3
     result = {"goal": GOAL, "speed_limit": speed_limit_case(repeats), "design_scan": design_scan_case(repeats),
-              "sobol": sobol_case(64 if args.quick else 1000, 1)}
+              "sobol": sobol_case(64 if args.quick else 1000, 1),
+              "hump_table": hump_table_case(HUMPS[:1] if args.quick else HUMPS)}
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -135,6 +172,9 @@ def main(argv=None) -> dict:
             print(f"speed limit {row['model']:9s} {row['criterion']:28s} filtered {row['filtered']['median_s']:.3f} s, "
                   f"in-model {row['in_model']['median_s']:.3f} s ({row['ratio']:.1f}x); limits "
                   f"{row['limit_filtered']:.4f} / {row['limit_in_model']:.4f} m/s")
+        r = result["hump_table"]
+        print(f"hump table ({r['limits']} limits, halfcar4): filtered {r['filtered']['median_s']:.1f} s, in-model "
+              f"{r['in_model']['median_s']:.1f} s ({r['ratio']:.1f}x), limits within {r['worst_limit_difference']:.1e} m/s")
         for name in ("design_scan", "sobol"):
             r = result[name]
             print(f"{name}: filtered {r['filtered']['median_s']:.2f} s, in-model {r['in_model']['median_s']:.2f} s "

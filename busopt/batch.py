@@ -12,6 +12,7 @@ limits, the optimiser and the study all evaluate their batches through this modu
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import functools
 import math
@@ -42,6 +43,7 @@ __all__ = [
     "thread_order",
     "chunk_size",
     "Crossing",
+    "forget_batches",
 ]
 
 #: Threads of the batch evaluations (``Function.map(n, "thread", THREADS)``).
@@ -138,6 +140,22 @@ def call_cvodes(fn, what: str, *args):
     except RuntimeError as err:
         interrupt.check()
         raise RuntimeError(f"CVODES failed on a batch of {what}: {str(err).splitlines()[-1]}") from None
+
+
+#: The last batches :meth:`Crossing.evaluate` computed, by everything they depend on (model, phase
+#: structure, tolerances, rows, road vector, buses, speeds): a hump table scans the same speeds of
+#: the same bus and hump once per criterion (peak and the filtered comfort metrics read the same
+#: rows at the same scan tolerance), and a repeat is a copy. At most :data:`RECENT_BATCHES` of at
+#: most :data:`RECENT_BYTES` each.
+_RECENT: collections.OrderedDict = collections.OrderedDict()
+_RECENT_LOCK = threading.Lock()
+RECENT_BATCHES, RECENT_BYTES = 8, 32_000_000
+
+
+def forget_batches() -> None:
+    """Drop the remembered batches (benchmarks time a scan afresh)."""
+    with _RECENT_LOCK:
+        _RECENT.clear()
 
 
 class _Batch:
@@ -285,8 +303,24 @@ class Crossing:
             call, thread-mapped.
         """
         buses, speeds = as_batch(buses, speeds)
-        n = speeds.size
         index = tuple(sorted(self.rows[r] for r in rows)) if rows is not None else tuple(range(len(self.rows)))
+        key = (self.model, self.structure, self.options.integrator_key, index, bool(stacked), self.road.tobytes(),
+               buses.shape, buses.tobytes(), speeds.tobytes())
+        with _RECENT_LOCK:
+            if key in _RECENT:
+                _RECENT.move_to_end(key)
+                return _RECENT[key].copy()
+        out = self._evaluate(buses, speeds, index, stacked)
+        if out.nbytes <= RECENT_BYTES and RECENT_BATCHES:
+            with _RECENT_LOCK:
+                _RECENT[key] = out.copy()
+                while len(_RECENT) > RECENT_BATCHES:
+                    _RECENT.popitem(last=False)
+        return out
+
+    def _evaluate(self, buses, speeds, index: tuple, stacked: bool) -> np.ndarray:
+        """:meth:`evaluate` of the rows ``index``, computed."""
+        n = speeds.size
         out = np.full((len(self.rows), n, self.n_samples), np.nan)
         lengths = buses[self._wheelbase_rows].sum(axis=0)
         if stacked and n >= MIN_STACKED and np.all(lengths == lengths[0]):  # one rear-wheel offset per stack

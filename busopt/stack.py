@@ -31,7 +31,10 @@ Two things follow from integrating the members together:
 
 The weighted (comfort) crossing is not stacked: mapped over a stack of 50 (50 states each, BDF,
 stiff through the Wk 100 Hz poles) it took 9.7 ms per crossing against 9.6 ms one at a time
-(Adams: 81 ms), reltol 1e-6, 200 speeds; its integrands are not affine in the state.
+(Adams: 81 ms), reltol 1e-6, 200 speeds; its integrands are not affine in the state. The batches'
+``peak_weighted``, ``mtvv`` and ``vdv`` instead filter the stacked plain crossings' accelerations
+(:mod:`busopt.filtering`, :meth:`busopt.batch.Crossing.comfort`): a speed limit under MTVV 8.5x
+faster than through the weighted crossing for ``halfcar`` (``benchmarks/bench_filtered.py``).
 """
 
 from __future__ import annotations

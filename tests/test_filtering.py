@@ -168,3 +168,19 @@ def test_a_mixed_batch_meets_the_bound_member_by_member():
         model = crossing.comfort(B[:, k], [v], seats, "mtvv", filtered=False)[:, 0]
         np.testing.assert_allclose(batch[:, k], alone, rtol=1e-9)  # measured 2.7e-10
         np.testing.assert_allclose(batch[:, k], model, rtol=1e-5)  # measured 4.0e-6 (stiff, 2 m/s)
+
+
+def test_a_repeated_batch_is_remembered_and_handed_out_as_a_copy():
+    """A hump table scans the same speeds once per criterion: the second identical evaluate is the
+    first's numbers (a copy: writing into it changes nothing), another speed is computed afresh."""
+    bus = Bus.city_bus_12m()
+    crossing = Crossing(Route.single(Hump(0.05, 3.7), "h"), bus.wheelbase, 2.0, "halfcar", SolverOptions(), "h")
+    vector = np.asarray(parameter_vector(bus, "halfcar"), float)
+    first = crossing.evaluate(vector, [3.0, 4.0], ("ddz_front", "jerk_front"))
+    first[:] = 0.0
+    again = crossing.evaluate(vector, [3.0, 4.0], ("ddz_front", "jerk_front"))
+    fresh = crossing.evaluate(vector, [3.0, 4.0], ("ddz_front", "jerk_front"), stacked=False)  # the same path
+    np.testing.assert_array_equal(again, fresh)
+    other = crossing.evaluate(vector, [3.0, 4.5], ("ddz_front", "jerk_front"))
+    row = crossing.rows["ddz_front"]
+    assert np.all(other[row, 0] == again[row, 0]) and not np.allclose(other[row, 1], again[row, 1])
