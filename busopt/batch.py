@@ -4,8 +4,10 @@ A :class:`Crossing` holds a road's phases and cached crossing function; :meth:`C
 integrates a batch (buses x speeds) as stacks of crossings, one ODE per stack
 (:mod:`busopt.stack`), mapped over CasADi's threads; a batch of fewer than
 :data:`busopt.stack.MIN_STACKED` maps the one-crossing function over its columns instead, in chunks
-of at most :data:`CHUNK` columns, dealt out to balance the threads (:func:`thread_order`), and so
-does :meth:`Crossing.comfort`. The accuracy regimes of the scans
+of at most :data:`CHUNK` columns, dealt out to balance the threads (:func:`thread_order`).
+:meth:`Crossing.comfort` filters those crossings' axle accelerations through Wk
+(:mod:`busopt.filtering`) for ``peak_weighted``, ``mtvv`` and ``vdv``, and maps the weighted
+crossing (one per CVODES call) for ``weighted_rms``. The accuracy regimes of the scans
 (:data:`SCAN_RELTOL`, :data:`SPEED_SCAN_RELTOL`, :func:`scan_options`) live here too: the speed
 limits, the optimiser and the study all evaluate their batches through this module.
 """
