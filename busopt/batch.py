@@ -4,14 +4,17 @@ A :class:`Crossing` holds a road's phases and cached crossing function; :meth:`C
 integrates a batch (buses x speeds) as stacks of crossings, one ODE per stack
 (:mod:`busopt.stack`), mapped over CasADi's threads; a batch of fewer than
 :data:`busopt.stack.MIN_STACKED` maps the one-crossing function over its columns instead, in chunks
-of at most :data:`CHUNK` columns, dealt out to balance the threads (:func:`thread_order`), and so
-does :meth:`Crossing.comfort`. The accuracy regimes of the scans
+of at most :data:`CHUNK` columns, dealt out to balance the threads (:func:`thread_order`).
+:meth:`Crossing.comfort` filters those crossings' axle accelerations through Wk
+(:mod:`busopt.filtering`) for ``peak_weighted``, ``mtvv`` and ``vdv``, and maps the weighted
+crossing (one per CVODES call) for ``weighted_rms``. The accuracy regimes of the scans
 (:data:`SCAN_RELTOL`, :data:`SPEED_SCAN_RELTOL`, :func:`scan_options`) live here too: the speed
 limits, the optimiser and the study all evaluate their batches through this module.
 """
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import functools
 import math
@@ -28,6 +31,7 @@ from .models import get_model
 from .models.common import parameter_names, seat_mix
 from .peaks import hermite_peak
 from .comfort import running_rms
+from .filtering import GAUSS_NODES, filter_samples
 from .phases import crossing_inputs, exposure_phases, plan_phases
 from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, stacked_crossing_function, step_key
 
@@ -41,6 +45,7 @@ __all__ = [
     "thread_order",
     "chunk_size",
     "Crossing",
+    "forget_batches",
 ]
 
 #: Threads of the batch evaluations (``Function.map(n, "thread", THREADS)``).
@@ -65,11 +70,20 @@ SCAN_RELTOL = 1e-6
 #: (undamped) and the city bus, 1-20 m/s: within 2.7e-3 relative of the run's criterion (reltol
 #: 1e-6 on the run's grid: 4.2e-3), in 0.6 of the time (42 ms against 67 ms for 77 speeds). The
 #: ISO metrics keep reltol 1e-6: at 1e-5 a_w was 14 % off at 2 m/s on the undamped bus (0.02
-#: m/s^2; within 0.4 % from 0.1 m/s^2 up).
-SPEED_SCAN_RELTOL = {"peak": 1e-5, "weighted_rms": 1e-6, "vdv": 1e-6, "peak_weighted": 1e-6, "mtvv": 1e-6}
+#: m/s^2; within 0.4 % from 0.1 m/s^2 up). That holds for ``weighted_rms`` (the weighted crossing);
+#: ``peak_weighted``, ``mtvv`` and ``vdv`` filter the plain crossing's accelerations
+#: (:meth:`Crossing.comfort`) and scan at 1e-5 like ``peak``: on three catalogue humps, both
+#: presets, 1-20 m/s, the scan at 1e-5 and at 1e-6 differed from the run by the same amounts
+#: (the scan's grid sets them), measured.
+SPEED_SCAN_RELTOL = {"peak": 1e-5, "weighted_rms": 1e-6, "vdv": 1e-5, "peak_weighted": 1e-5, "mtvv": 1e-5}
 #: The metrics :meth:`Crossing.comfort` computes from the weighted crossing's closed-form whole-crossing
 #: function (differentiable), and those it computes from the weighted samples (max over time).
 INTEGRAL_METRICS, SHOCK_METRICS = ("weighted_rms", "vdv"), ("peak_weighted", "mtvv")
+#: Crossings filtered at once by :meth:`Crossing.filtered` (bounds the memory: ~0.3 MB per
+#: crossing of 600 samples).
+FILTER_BLOCK = 256
+#: The rows of a crossing the filtered comfort metrics read: the axle accelerations and jerks.
+ACCELERATION_ROWS = ("ddz_front", "ddz_rear", "jerk_front", "jerk_rear")
 #: Output grid of the scans: samples every 0.2 m, at least 11 per phase.
 SPEED_SCAN_SPACING, SPEED_SCAN_MIN_SAMPLES = 0.2, 11
 
@@ -128,6 +142,22 @@ def call_cvodes(fn, what: str, *args):
     except RuntimeError as err:
         interrupt.check()
         raise RuntimeError(f"CVODES failed on a batch of {what}: {str(err).splitlines()[-1]}") from None
+
+
+#: The last batches :meth:`Crossing.evaluate` computed, by everything they depend on (model, phase
+#: structure, tolerances, rows, road vector, buses, speeds): a hump table scans the same speeds of
+#: the same bus and hump once per criterion (peak and the filtered comfort metrics read the same
+#: rows at the same scan tolerance), and a repeat is a copy. At most :data:`RECENT_BATCHES` of at
+#: most :data:`RECENT_BYTES` each.
+_RECENT: collections.OrderedDict = collections.OrderedDict()
+_RECENT_LOCK = threading.Lock()
+RECENT_BATCHES, RECENT_BYTES = 8, 32_000_000
+
+
+def forget_batches() -> None:
+    """Drop the remembered batches (benchmarks time a scan afresh)."""
+    with _RECENT_LOCK:
+        _RECENT.clear()
 
 
 class _Batch:
@@ -277,8 +307,24 @@ class Crossing:
             call, thread-mapped.
         """
         buses, speeds = as_batch(buses, speeds)
-        n = speeds.size
         index = tuple(sorted(self.rows[r] for r in rows)) if rows is not None else tuple(range(len(self.rows)))
+        key = (self.model, self.structure, self.options.integrator_key, index, bool(stacked), self.road.tobytes(),
+               buses.shape, buses.tobytes(), speeds.tobytes())
+        with _RECENT_LOCK:
+            if key in _RECENT:
+                _RECENT.move_to_end(key)
+                return _RECENT[key].copy()
+        out = self._evaluate(buses, speeds, index, stacked)
+        if out.nbytes <= RECENT_BYTES and RECENT_BATCHES:
+            with _RECENT_LOCK:
+                _RECENT[key] = out.copy()
+                while len(_RECENT) > RECENT_BATCHES:
+                    _RECENT.popitem(last=False)
+        return out
+
+    def _evaluate(self, buses, speeds, index: tuple, stacked: bool) -> np.ndarray:
+        """:meth:`evaluate` of the rows ``index``, computed."""
+        n = speeds.size
         out = np.full((len(self.rows), n, self.n_samples), np.nan)
         lengths = buses[self._wheelbase_rows].sum(axis=0)
         if stacked and n >= MIN_STACKED and np.all(lengths == lengths[0]):  # one rear-wheel offset per stack
@@ -318,18 +364,28 @@ class Crossing:
                 self.route, self.wheelbase, self.tail, self.model, options, self.name)
         return self._scan[reltol]
 
-    def comfort(self, buses, speeds, seats, metric: str) -> np.ndarray:
-        """ISO 2631 metric per seat and crossing, ``(seat, crossing)``, from the weighted crossing
-        (batched, thread-mapped).
+    #: The default of ``filtered`` in :meth:`comfort` and :meth:`shock` (False: the in-model weighted
+    #: crossing for every metric, the benchmarks' baseline in the same process).
+    FILTERED = True
 
-        ``weighted_rms`` and ``vdv`` (whole crossing) come from
-        :func:`busopt.crossing.crossing_comfort_function`; ``peak_weighted`` (max |a_w| [m/s^2]) and
-        ``mtvv`` (max 1 s running r.m.s. of a_w [m/s^2]) from the weighted samples, refined between
-        them as :func:`busopt.comfort.comfort_metrics` does (:meth:`shock`).
+    def comfort(self, buses, speeds, seats, metric: str, filtered: bool | None = None) -> np.ndarray:
+        """ISO 2631 metric per seat and crossing, ``(seat, crossing)``.
+
+        ``peak_weighted`` (max |a_w| [m/s^2]), ``mtvv`` (max 1 s running r.m.s. of a_w [m/s^2])
+        and ``vdv`` [m/s^1.75] come, by default (``filtered``), from the plain crossings
+        (:meth:`evaluate`, stacked) with the Wk filter applied to their axle accelerations by exact
+        discretisation (:func:`busopt.filtering.filter_samples`), the shock metrics refined
+        between samples as :func:`busopt.comfort.comfort_metrics` does (:meth:`shock`).
+        ``filtered=False``, and ``weighted_rms`` always, integrate the weighted crossing instead
+        (:func:`busopt.crossing.crossing_comfort_function` for the whole-crossing metrics, thread-
+        mapped one crossing per CVODES call).
         """
         buses, speeds = as_batch(buses, speeds)
+        filtered = self.FILTERED if filtered is None else filtered
         if metric in SHOCK_METRICS:
-            return self.shock(buses, speeds, seats, metric)
+            return self.shock(buses, speeds, seats, metric, filtered)
+        if metric == "vdv" and filtered:
+            return self._filtered_vdv(buses, speeds, seats)
         out = np.empty((len(seats), speeds.size))
         chunk = chunk_size(speeds.size)
         fn = _comfort_batch(self.model, self.structure, self.options.weighted_integrator_key, tuple(seats),
@@ -344,11 +400,49 @@ class Crossing:
             interrupt.check()
         return out
 
-    def shock(self, buses, speeds, seats, metric: str) -> np.ndarray:
+    def filtered(self, buses, speeds, nodes: int = GAUSS_NODES):
+        """``(i, j, F)`` per block of at most :data:`FILTER_BLOCK` crossings: ``F`` the Wk filter
+        of the axle accelerations of crossings ``i:j`` (:func:`busopt.filtering.filter_samples`,
+        series front then rear), from :meth:`evaluate` (stacked)."""
+        buses, speeds = as_batch(buses, speeds)
+        for i in range(0, speeds.size, FILTER_BLOCK):
+            j = min(i + FILTER_BLOCK, speeds.size)
+            Y = self.evaluate(buses[:, i:j], speeds[i:j], ACCELERATION_ROWS)
+            a = np.stack([Y[self.rows["ddz_front"]], Y[self.rows["ddz_rear"]]])
+            da = np.stack([Y[self.rows["jerk_front"]], Y[self.rows["jerk_rear"]]])
+            yield i, j, filter_samples("Wk", self.times(speeds[i:j]), a, da, self.runs, nodes)
+
+    def _filtered_vdv(self, buses, speeds, seats) -> np.ndarray:
+        """``vdv`` per seat and crossing from :meth:`filtered`: ``(int a_w^4 dt)^(1/4)``, the seat's
+        a_w at the quadrature nodes the rigid-body mix of the axles'."""
+        w = np.asarray(seats, dtype=float) / self.wheelbase
+        out = np.empty((len(seats), speeds.size))
+        for i, j, F in self.filtered(buses, speeds):
+            for k, x in enumerate(w):
+                aw = seat_mix(F.nodes[0], F.nodes[1], x)
+                out[k, i:j] = F.running_integral(aw**4)[:, -1] ** 0.25
+        return out
+
+    def _shock_rows(self, buses, speeds, filtered: bool, integrals: bool = True):
+        """``(i, j, Y)`` per block: ``Y[row, crossing, sample]`` the rows :data:`_SHOCK_ROWS` then the
+        integrals :data:`_SHOCK_INTEGRALS` of crossings ``i:j``, filtered or from the weighted
+        crossing (filtered without ``integrals``: those rows are zeros)."""
+        if filtered:
+            for i, j, F in self.filtered(buses, speeds, GAUSS_NODES if integrals else 0):
+                pairs = ((0, 0), (0, 1), (1, 1)) if integrals else ()
+                products = [F.running_integral(F.nodes[p] * F.nodes[q]) for p, q in pairs] or [np.zeros_like(F.aw[0])] * 3
+                yield i, j, np.stack([F.aw[0], F.aw[1], F.daw[0], F.daw[1], *products])
+            return
+        chunk = chunk_size(speeds.size)
+        batch = _shock_batch(self.model, self.structure, self.options.weighted_integrator_key, chunk)
+        for i, j, B, V in padded_chunks(buses, speeds, chunk):
+            yield i, j, call_cvodes(batch, f"weighted crossings of {self.name}", B, V, self.road)[:, : j - i]
+
+    def shock(self, buses, speeds, seats, metric: str, filtered: bool | None = None) -> np.ndarray:
         """``peak_weighted`` or ``mtvv`` per seat and crossing, ``(seat, crossing)``.
 
-        The weighted crossing (mapped over the crossings, in chunks) gives a_w and its exact rate
-        at both axle points and the running ``int a_w^2`` products; a seat's are their rigid-body
+        a_w and its exact rate at both axle points and the running ``int a_w^2`` products (filtered,
+        :meth:`filtered`, or from the weighted crossing); a seat's are their rigid-body
         interpolation (:func:`busopt.crossing.seat_integrals`). ``peak_weighted``: the Hermite-
         refined max |a_w| (:func:`busopt.peaks.hermite_peak`); ``mtvv``: the max of the 1 s
         running mean square (:func:`busopt.comfort.running_rms`, cubic Hermite of the integral
@@ -356,24 +450,21 @@ class Crossing:
         road after the last feature once the motion has died out there.
         """
         buses, speeds = as_batch(buses, speeds)
-        w = (np.asarray(seats, dtype=float) / self.wheelbase)[:, None]
+        filtered = self.FILTERED if filtered is None else filtered
+        w = (np.asarray(seats, dtype=float) / self.wheelbase)[:, None, None]
         u = 1 - w
         t_all = self.times(speeds)
         out = np.empty((len(seats), speeds.size))
-        chunk = chunk_size(speeds.size)
-        batch = _shock_batch(self.model, self.structure, self.options.weighted_integrator_key, chunk)
-        for i, j, B, V in padded_chunks(buses, speeds, chunk):
-            Y = call_cvodes(batch, f"weighted crossings of {self.name}", B, V, self.road)
-            for k in range(j - i):
-                aw_f, aw_r, daw_f, daw_r, i_ff, i_fr, i_rr = Y[:, k, :]
-                aw, daw = seat_mix(aw_f, aw_r, w), seat_mix(daw_f, daw_r, w)
-                t = t_all[i + k]
-                if metric == "peak_weighted":
-                    out[:, i + k] = hermite_peak(t, aw, daw, self.runs)
-                else:
-                    integral = u * u * i_ff + 2 * u * w * i_fr + w * w * i_rr
-                    g, dg = running_rms(t, aw, daw, integral)
-                    out[:, i + k] = np.sqrt(np.maximum(hermite_peak(t, g, dg, self.runs), 0.0))
+        for i, j, Y in self._shock_rows(buses, speeds, filtered, metric == "mtvv"):
+            aw_f, aw_r, daw_f, daw_r, i_ff, i_fr, i_rr = Y  # (crossing, sample) each
+            aw, daw = seat_mix(aw_f, aw_r, w), seat_mix(daw_f, daw_r, w)  # (seat, crossing, sample)
+            t = t_all[i:j]
+            if metric == "peak_weighted":
+                out[:, i:j] = hermite_peak(t, aw, daw, self.runs)
+            else:
+                integral = u * u * i_ff + 2 * u * w * i_fr + w * w * i_rr
+                g, dg = running_rms(t, aw, daw, integral)
+                out[:, i:j] = np.sqrt(np.maximum(hermite_peak(t, g, dg, self.runs), 0.0))
             interrupt.check()
         return out
 
