@@ -236,13 +236,16 @@ class Crossing:
     model : str
     options : SolverOptions
     name : str
+    contact_length : float
+        The tyres' contact length [m] (:func:`busopt.models.contact_length`), 0 for point contact.
     """
 
-    def __init__(self, route, wheelbase: float, tail: float, model: str, options, name: str = "road"):
+    def __init__(self, route, wheelbase: float, tail: float, model: str, options, name: str = "road",
+                 contact_length: float = 0.0):
         self.route, self.name, self.model = route, name, model
         self.options, self.tail, self._scan = options, tail, {}
-        self.wheelbase = float(wheelbase)
-        self.phases = plan_phases(route, wheelbase, tail, options)
+        self.wheelbase, self.contact_length = float(wheelbase), float(contact_length)
+        self.phases = plan_phases(route, wheelbase, tail, options, contact_length)
         self.structure, self.road = crossing_inputs(self.phases)
         self.function = crossing_function(model, self.structure, options.integrator_key)
         #: Row of every output of :meth:`evaluate`: the engine's and the model's own (halfcar4's wheels).
@@ -252,7 +255,7 @@ class Crossing:
         self.runs = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
         self.phase_starts = frozenset(int(a) for a in edges[:-1])
         self.n_samples = int(edges[-1])
-        self.start = route.start
+        self.start = self.phases[0].x_start  # times from the start of the crossing
         names = parameter_names(get_model(model))
         self._wheelbase_rows = [names.index("cg_to_front_axle"), names.index("cg_to_rear_axle")]
 
@@ -313,7 +316,7 @@ class Crossing:
         if reltol not in self._scan:
             options = scan_options(self.options, reltol)
             self._scan[reltol] = self if options == self.options else Crossing(
-                self.route, self.wheelbase, self.tail, self.model, options, self.name)
+                self.route, self.wheelbase, self.tail, self.model, options, self.name, self.contact_length)
         return self._scan[reltol]
 
     def comfort(self, buses, speeds, seats, metric: str) -> np.ndarray:

@@ -45,6 +45,7 @@ TYRE_FIELDS = (
     "unsprung_mass_front", "unsprung_mass_rear",
     "tyre_stiffness_front", "tyre_stiffness_rear",
     "tyre_damping_front", "tyre_damping_rear",
+    "tyre_contact_length",
 )
 
 
@@ -78,6 +79,12 @@ class Bus:
         Default 1.8e6 (two single tyres) and 3.6e6 N/m (two pairs of twin tyres).
     tyre_damping_front, tyre_damping_rear : float
         Vertical viscous damping of the tyres of an axle [N s/m], default 0; ``halfcar4`` only.
+    tyre_contact_length : float
+        Length of the tyres' contact patch along the road [m], in [0, 1], default 0 (point
+        contact); ``halfcar4`` only. The tyres see the road averaged over the patch
+        (:mod:`busopt.footprint`); a bus tyre's footprint is ~0.2-0.3 m long (Wong, *Theory of
+        Ground Vehicles*; ~0.26 m for a 295/80R22.5 at its rated load). It matters for features
+        shorter than ~1 m (a pothole, a kerb-like ramp): the presets keep 0.
     """
 
     mass: float = _param("kg", "sprung mass", 0.0, 1e6, low_open=True)
@@ -99,6 +106,7 @@ class Bus:
                                         default=3.6e6)
     tyre_damping_front: float = _param("N s/m", "front tyre damping (axle)", 0.0, 1e8, default=0.0)
     tyre_damping_rear: float = _param("N s/m", "rear tyre damping (axle)", 0.0, 1e8, default=0.0)
+    tyre_contact_length: float = _param("m", "tyre contact (footprint) length", 0.0, 1.0, default=0.0)
 
     def __post_init__(self):
         for f in dataclasses.fields(self):

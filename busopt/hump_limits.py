@@ -26,7 +26,7 @@ from .batch import Crossing
 from .bus import Bus, ParameterError
 from .comfort import G, ComfortCriterion
 from .humps import CATALOGUE, standard_hump
-from .models import MODELS, get_model
+from .models import MODELS, contact_length, get_model
 from .models.common import output_rows, pack
 from .phases import SolverOptions
 from .road import Route
@@ -239,7 +239,7 @@ def _with_tyre_loads(records, buses, entries, routes, model, tail, options) -> l
                              and r.load_case == load_case and r.recommended_limit is not None})
             if not speeds:
                 continue
-            crossing = Crossing(route, bus.wheelbase, tail, model, options, entry.name)
+            crossing = Crossing(route, bus.wheelbase, tail, model, options, entry.name, contact_length(bus, model))
             Y, t = crossing.evaluate(vector, speeds), crossing.times(speeds)
             for k, v in enumerate(speeds):
                 tyres = tyres_from_rows(Y[:, k, :], crossing.rows).values()

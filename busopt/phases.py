@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .bus import ParameterError
+from .footprint import footprint_route
 from .road import FLAT, Route, Segment, as_route
 
 __all__ = [
@@ -144,8 +145,14 @@ def _feature_condition(x_mid: float, extent: tuple[float, float], wheelbase: flo
     return None
 
 
-def plan_phases(route: Route, wheelbase: float, tail: float, options: SolverOptions = SolverOptions()) -> list[Phase]:
+def plan_phases(route: Route, wheelbase: float, tail: float, options: SolverOptions = SolverOptions(),
+                contact_length: float = 0.0) -> list[Phase]:
     """Split a crossing into phases at every segment boundary under either wheel.
+
+    With a tyre ``contact_length`` l > 0 [m] the wheels run on the road averaged over their
+    footprint (:func:`busopt.footprint.footprint_route`): each feature begins ``l/2`` earlier and
+    ends ``l/2`` later, and every raw segment boundary becomes two, ``l`` apart; the crossing then
+    starts where the front footprint's leading edge meets the first feature. ``l = 0``: the raw road.
 
     Labels are the paper's road conditions (``I``, ``II``, ``III``, ``between``) of the feature
     involved, and ``tail`` after the rear wheel has left the last feature. With several features
@@ -158,7 +165,7 @@ def plan_phases(route: Route, wheelbase: float, tail: float, options: SolverOpti
     """
     if not (math.isfinite(tail) and tail >= 0):
         raise ParameterError(f"run.tail = {tail!r} m must be >= 0")
-    route = as_route(route)
+    route = footprint_route(as_route(route), contact_length)
     segments = route.segments()
     end = route.end + wheelbase + tail
     cuts = {route.start, end}

@@ -33,7 +33,7 @@ from .crossing import (  # noqa: F401  (the engine's names, importable from here
     seat_integrals,
     weighted_crossing_function,
 )
-from .models import check_dampers, get_model, parameter_vector
+from .models import check_dampers, contact_length, get_model, parameter_vector
 from .models.common import seat_mix
 from .phases import (  # noqa: F401
     MAX_SAMPLES_PER_CROSSING,
@@ -407,7 +407,7 @@ def simulate(
     route = as_route(route)
     check_dampers(model_module, bus.c_front, bus.c_rear)
     check_on_body(seats, bus.body_range)
-    phases = plan_phases(route, bus.wheelbase, tail, options)
+    phases = plan_phases(route, bus.wheelbase, tail, options, contact_length(bus, model_module))
     Y, integrals = _integrate(bus, model, phases, speed, options, comfort)
     result = _crossing_result(bus.wheelbase, route, speed, model, phases, Y, integrals)
     for pos in seats:
@@ -481,7 +481,7 @@ def _crossing_result(L: float, route: Route, speed: float, model: str, phases, Y
         speed=float(speed),
         wheelbase=L,
         x=x,
-        t=(x - route.start) / speed,
+        t=(x - phases[0].x_start) / speed,  # from the start of the crossing (the footprint's edge)
         phase=phase,
         phase_index=phase_index,
         road_front=_output_row(Y, "y_front"),

@@ -50,7 +50,7 @@ from .batch import (  # noqa: F401  (the engine's batch names, importable from h
 )
 from .bus import ParameterError
 from .comfort import ComfortCriterion
-from .models import parameter_vector
+from .models import contact_length, parameter_vector
 from .simulate import hermite_peak, seat_name
 from .validation import check_on_body
 from .phases import SolverOptions
@@ -457,8 +457,8 @@ def speed_limits(bus, routes, settings: SpeedLimitSettings = SpeedLimitSettings(
     seats = _criterion_seats(bus, settings.seats if settings.seats is not None else seats)
     criterion = settings.criterion(criterion)
     started = time.perf_counter()
-    buses = [np.asarray(parameter_vector(bus, model), float)]
-    crossing_of = lambda route, name: Crossing(route, bus.wheelbase, tail, model, options, name)  # noqa: E731
+    buses, length = [np.asarray(parameter_vector(bus, model), float)], contact_length(bus, model)
+    crossing_of = lambda route, name: Crossing(route, bus.wheelbase, tail, model, options, name, length)  # noqa: E731
     roads, failures = [], []
     for name, route in zip(road_names(routes), routes):
         road, failure = _road_limit(crossing_of, name, route, buses, seats, settings, criterion, progress)

@@ -65,12 +65,32 @@ def check_tyre_fields(model, given, what: str = "model") -> None:
     what : str
         Where the model was chosen (``run.model`` in a config).
     """
-    read = {name for name, _ in model.parameters}
+    read = {name for name, _ in model.parameters} | ({"tyre_contact_length"} if has_tyres(model) else set())
     for name in given:
         if name in TYRE_FIELDS and name not in read:
-            tyred = " or ".join(repr(n) for n, m in sorted(MODELS.items()) if name in {p for p, _ in m.parameters})
+            tyred = " or ".join(repr(n) for n, m in sorted(MODELS.items()) if has_tyres(m))
             raise ParameterError(f"bus.{name} is a tyre field, but {what} {model.name!r} has no tyres: "
                                  f"remove it or use model {tyred}")
+
+
+def has_tyres(model) -> bool:
+    """Whether a model has tyres (it reads a tyre stiffness), hence a tyre footprint."""
+    return "tyre_stiffness_front" in {name for name, _ in model.parameters}
+
+
+def contact_length(bus: Bus, model) -> float:
+    """The tyre contact length [m] the road is averaged over for ``model`` (:mod:`busopt.footprint`):
+    ``bus.tyre_contact_length``, which a model without tyres refuses unless it is 0.
+
+    Raises
+    ------
+    ParameterError
+        A non-zero contact length for a model without tyres (one line).
+    """
+    model = get_model(model) if isinstance(model, str) else model
+    if bus.tyre_contact_length and not has_tyres(model):
+        check_tyre_fields(model, ("tyre_contact_length",))
+    return bus.tyre_contact_length
 
 
 def parameter_vector(bus: Bus, model: str = "halfcar") -> list[float]:
@@ -78,5 +98,6 @@ def parameter_vector(bus: Bus, model: str = "halfcar") -> list[float]:
     return pack(get_model(model), bus)
 
 
-__all__ = ["MODELS", "register", "get_model", "check_dampers", "check_tyre_fields", "parameter_vector", "halfcar",
+__all__ = ["MODELS", "register", "get_model", "check_dampers", "check_tyre_fields", "has_tyres",
+           "contact_length", "parameter_vector", "halfcar",
            "halfcar4", "paper"]

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..batch import SCAN_RELTOL, Crossing, scan_options
 from ..bus import ParameterError
-from ..models import check_dampers, get_model
+from ..models import check_dampers, contact_length, get_model
 from ..models.common import pack, parameter_names, unpack
 from ..peaks import hermite_max
 from ..simulate import hermite_peak, seat_name
@@ -107,6 +107,7 @@ class Problem:
         self.model_module = get_model(self.model)
         check_dampers(self.model_module, bus.c_front, bus.c_rear, "run.model", free=settings.free_damping)
         check_road_holding(self.model_module, settings)
+        self.contact_length = contact_length(bus, self.model_module)  # not a design variable
         # Load cases and their parameter vectors.
         loads = ([("config", bus)] if settings.include_config_load else []) + [
             (case.name, case.apply(bus)) for case in settings.load_cases
@@ -190,7 +191,7 @@ class Problem:
         for accuracy, options in accuracies.items():
             same = next((c for c in crossings_at.values() if c[0].options == options), None)
             crossings_at[accuracy] = same or [
-                Crossing(route, self.L, cfg.tail, self.model, options, name)
+                Crossing(route, self.L, cfg.tail, self.model, options, name, self.contact_length)
                 for name, route in zip(self.road_names, cfg.routes)
             ]
         return crossings_at

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..bus import ParameterError
 from ..crossing import INTEGRAL_NAMES, OUTPUT_ROW, evaluate, seat_integrals, weighted_crossing_function
-from ..models import get_model, parameter_vector
+from ..models import contact_length, get_model, parameter_vector
 from ..models.common import parameter_names
 from ..phases import crossing_inputs, plan_phases
 from .augmented import output_derivatives, sensitivity_crossing_function
@@ -195,7 +195,7 @@ class LocalModel:
         for out in self.outputs:
             if out.quantity == "peak_deflection" and out.point not in ("front_axle", "rear_axle"):
                 raise ParameterError(f"criterion {out.name}: peak_deflection is at the axles only")
-        self.phases = plan_phases(route, bus.wheelbase, tail, options)
+        self.phases = plan_phases(route, bus.wheelbase, tail, options, contact_length(bus, model))
         self.structure, self.road = crossing_inputs(self.phases)
         edges = np.cumsum([0] + [p.n_samples for p in self.phases])
         self.runs = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
@@ -270,7 +270,7 @@ class LocalModel:
             x.append(a + tau[:, 0] * (b - a))
             dx.append(da + tau * (db - da))
         x, dx = np.concatenate(x), np.vstack(dx)
-        t = (x - self.route.start) / speed
+        t = (x - self.phases[0].x_start) / speed
         dt = dx / speed - np.outer(t, D[nb]) / speed
         return Y, row_gradients, t, dt
 
@@ -315,7 +315,7 @@ class LocalModel:
         for offset, phase in zip(self._phase_offsets(), self.phases):
             tau = ca.DM(np.linspace(0.0, 1.0, phase.n_samples))
             blocks.append(road[offset] + tau * (road[offset + 1] - road[offset]))
-        return (ca.vertcat(*blocks) - self.route.start) / speed
+        return (ca.vertcat(*blocks) - self.phases[0].x_start) / speed
 
     def evaluate(self, speed: float) -> dict:
         """Every output's :class:`LocalValue` at ``speed`` [m/s]: one integration of the state with

@@ -28,7 +28,8 @@ import casadi as ca
 import numpy as np
 
 from ..bus import Bus, ParameterError
-from ..models import get_model
+from ..footprint import Footprint, footprint_route
+from ..models import contact_length, get_model
 from ..models.common import parameter_names
 from ..phases import crossing_inputs, plan_phases
 from ..road import Route
@@ -151,6 +152,18 @@ def _symbolic_feature(feature, symbols: dict):
     return copy
 
 
+def _symbolic_features(route: Route, road_params: list, q, contact_length: float) -> list:
+    """``(position, feature)`` of the route with the road parameters as the symbols ``q``, as the
+    tyres see them: with a footprint, the numeric feature decides the pieces and the symbols give
+    their numbers (:class:`busopt.footprint.Footprint`)."""
+    out = []
+    for i, (position, feature) in enumerate(route.features):
+        sym = _symbolic_feature(feature, {p.field: q[k] for k, p in enumerate(road_params) if p.feature == i})
+        half = contact_length / 2
+        out.append((position - half, Footprint(sym, contact_length, feature)) if contact_length else (position, sym))
+    return out
+
+
 def _cut_candidates(route: Route, segments: list, L, tail: float, end) -> list:
     """(numeric, symbolic) positions where a phase may begin or end."""
     candidates = [(route.start, ca.SX(route.start))]
@@ -178,16 +191,15 @@ def road_vector_function(bus: Bus, route: Route, model: str, tail: float, option
     L_sym = bus_sym[names.index("cg_to_front_axle")] + bus_sym[names.index("cg_to_rear_axle")]
     road_params = [p for p in available_parameters(bus, route, model, 1.0) if p.kind == "road"]
     q = ca.SX.sym("q", len(road_params))
-    sym_features = []
-    for i, (position, feature) in enumerate(route.features):
-        symbols = {p.field: q[k] for k, p in enumerate(road_params) if p.feature == i}
-        sym_features.append((position, _symbolic_feature(feature, symbols)))
-    numeric = route.segments()
+    length = contact_length(bus, m)
+    seen = footprint_route(route, length)  # the road the tyres see (the route itself at l = 0)
+    sym_features = _symbolic_features(route, road_params, q, length)
+    numeric = seen.segments()
     symbolic = [seg for pos, feat in sym_features for seg in feat.segments(pos)]
     pos, last = sym_features[-1]
     end = pos + last.length + L_sym + tail
-    candidates = _cut_candidates(route, list(zip(numeric, symbolic)), (L_sym, bus.wheelbase), tail, end)
-    phases = plan_phases(route, bus.wheelbase, tail, options)
+    candidates = _cut_candidates(seen, list(zip(numeric, symbolic)), (L_sym, bus.wheelbase), tail, end)
+    phases = plan_phases(route, bus.wheelbase, tail, options, length)
     notes = []
     everything = ca.vertcat(bus_sym, q)
     at = np.concatenate([_bus_vector(bus, model), [p.value for p in road_params]])

@@ -36,7 +36,7 @@ import numpy as np
 from ..batch import BUILD_LOCK, THREADS, Crossing
 from ..bus import Bus, ParameterError
 from ..crossing import OUTPUT_ROW, crossing_comfort_function
-from ..models import get_model
+from ..models import contact_length, get_model
 from ..models.common import pack, parameter_names, seat_mix
 from ..peaks import hermite_peak
 from ..phases import SolverOptions
@@ -176,7 +176,8 @@ class CrossingSampler:
                       "sensitivity.criteria")
         self._check_parameters()
         names = road_names(routes)
-        self.crossing_list = [Crossing(r, bus.wheelbase, tail, model, options, n) for r, n in zip(routes, names)]
+        length = contact_length(bus, model)
+        self.crossing_list = [Crossing(r, bus.wheelbase, tail, model, options, n, length) for r, n in zip(routes, names)]
         prefix = len(routes) > 1
         self.records = tuple({"road": n, "output": c.output, "quantity": c.quantity, "unit": c.unit}
                              for n in names for c in self.criteria)
