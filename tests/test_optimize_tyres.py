@@ -21,7 +21,7 @@ import pytest
 from busopt_exe import run_busopt
 from conftest import nlp_jacobian_errors
 
-from busopt.bus import Bus, ParameterError
+from busopt.bus import Bus
 from busopt.comfort import ComfortCriterion
 from busopt.models import halfcar, halfcar4, parameter_vector
 from busopt.optimize import OptimizeInputs, OptimizeSettings, Run, optimize
@@ -258,11 +258,6 @@ def test_only_a_model_with_tyres_reports_road_holding():
         9.81 * (CITY.mass * CITY.cg_to_rear_axle / CITY.wheelbase + CITY.unsprung_mass_front), rel=1e-12)
 
 
-def test_post_optimal_sensitivity_refuses_the_road_holding_constraints():
-    with pytest.raises(ParameterError, match="post-optimal sensitivity does not support optimize.no_lift_off"):
-        PostOptimal(_cfg(), OptimizeSettings(no_lift_off=True), CITY.k_front * np.ones(4))
-
-
 def test_post_optimal_reads_the_suspension_deflection_of_halfcar4():
     """Its travel rows are body over wheel, as the NLP's (they were body over road)."""
     import casadi as ca
@@ -294,13 +289,7 @@ BAD = [
     (["--set", "run.model=halfcar4", "--set", "optimize.dynamic_tyre_load_max=-0.1"],
      "optimize.dynamic_tyre_load_max = -0.1 (fraction of the static tyre load) must be > 0"),
     (["--set", "run.model=halfcar4", "--set", "optimize.no_lift_off=1"], "optimize.no_lift_off = 1 must be true or false"),
-    (["--set", "run.model=halfcar4", "--set", "optimize.objective=max-speed-limit", "--set", "optimize.road_friendly=true"],
-     "optimize.road_friendly = true is not available with optimize.objective = 'max-speed-limit'"),
 ]
-
-
-BAD.append((["--set", "run.model=halfcar4", "--set", "optimize.no_lift_off=true"],
-            "post-optimal sensitivity (busopt sensitivity with [optimize]) does not support optimize.no_lift_off"))
 
 
 @pytest.mark.parametrize("args, message", BAD, ids=[f"bad{i}" for i in range(len(BAD))])

@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ..optimize.road_holding import refuse_road_holding
 from ..outputs import write_json
 from ..sensitivity import report_sections, sensitivity, to_html, to_markdown
 from ..sensitivity.further import global_section, post_optimal_section
@@ -51,8 +50,6 @@ def main(args) -> int:
     """Exit status 0: the answer (the parameters that matter most) on stdout, or the JSON."""
     cfg = load(args)
     speed_limit = cfg.speed_limit if "speed_limit" in cfg.extra else None
-    if "optimize" in cfg.extra:  # before minutes of analyses, not after them
-        refuse_road_holding(cfg.optimize, "post-optimal sensitivity (busopt sensitivity with [optimize])")
 
     run = dict(model=cfg.model, tail=cfg.tail, options=cfg.options, criterion=cfg.criterion,
                seats=cfg.seat_positions, progress=progress)

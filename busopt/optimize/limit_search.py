@@ -21,7 +21,12 @@ search here is a trust-region method on ``L`` itself:
 2. A linear model: maximise ``t`` subject to ``t <= L_r + dL_r . s`` per road, every hump kept at
    most ``1 - HUMP_MARGIN`` of the threshold (so that the step stays on the current piece), travel
    and natural frequencies linearised (violations allowed at a price ``PENALTY``), the stiffness
-   box and the trust region ``|s_i| <= radius_i``. IPOPT solves this small LP.
+   box and the trust region ``|s_i| <= radius_i``. IPOPT solves this small LP. The road-holding
+   keys enter the same way: the peak dynamic tyre load ``max |F - F0| / F0 <= r``
+   (``dynamic_tyre_load_max``) and the unloading ``max (F0 - F) / F0 <= 1`` (``no_lift_off``) at
+   the limit like travel (the bus is allowed that speed; both from the unclipped contact demand,
+   refined between samples), and the EU road-friendly frequency and damping
+   (``road_friendly``) like the natural frequencies (closed form in the design).
 3. The step is verified by the speed-limit search at the new design. It is taken if the verified
    gain (limit less ``PENALTY`` times the worst violation) is at least a tenth of the predicted one;
    the region grows after good steps and shrinks by 4 after rejected ones.
@@ -40,9 +45,12 @@ import casadi as ca
 import numpy as np
 
 from .. import interrupt
+from ..models.common import rate_name
+from ..peaks import hermite_max
 from ..simulate import hermite_peak
 from ..speed_limit import BUILD_LOCK, comfort_bands
 from .problem import DESIGN, frequencies
+from .road_holding import DAMPING_MIN, FREQUENCY_SQUARED_MAX, road_friendly_values
 
 #: Humps of the criterion below the limit that reach this fraction of the threshold are modelled.
 HUMP_FRACTION = 0.8
@@ -63,6 +71,9 @@ MAX_STEPS = 40
 
 _ROWS = ("ddz_front", "ddz_rear", "jerk_front", "jerk_rear", "z_front", "z_rear", "y_front", "y_rear",
          "dz_front", "dz_rear", "dy_front", "dy_rear")
+#: The rows of a model with tyres that the tyre-load and lift-off rows read.
+_TYRE_ROWS = tuple(name for axle in ("front", "rear") for name in
+                   (f"contact_demand_{axle}", rate_name(f"contact_demand_{axle}"), f"static_tyre_load_{axle}"))
 
 
 @dataclass
@@ -93,33 +104,44 @@ class LimitSearch:
         self.sl = dataclasses.replace(p.settings.speed_limit, tolerance=min(LIMIT_TOLERANCE, p.settings.speed_limit.tolerance))
         self.limit = p.criterion.limit
         self.travel_max = p.settings.travel_max
+        s = p.settings
+        #: The constraints on the crossing at the limit, by kind, and their bounds.
+        self.at_limit = {kind: bound for kind, bound in (("travel", s.travel_max), ("tyre-load", s.dynamic_tyre_load_max),
+                                                          ("lift-off", 1.0 if s.no_lift_off else None)) if bound is not None}
 
     # -- evaluation -------------------------------------------------------------------------------
-    def peaks(self, r: int, designs: np.ndarray, speeds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Criterion (worst seat and load case, refined) and travel (worst axle and load case,
-        refined) of road ``r`` for pairs of designs and speeds, at the NLP's accuracy."""
+    def peaks(self, r: int, designs: np.ndarray, speeds: np.ndarray) -> tuple[np.ndarray, dict]:
+        """Criterion (worst seat and load case, refined) and each constraint of :attr:`at_limit`
+        (worst axle and load case, refined: travel [m], the tyre load and the unloading [1]) of
+        road ``r`` for pairs of designs and speeds, at the NLP's accuracy."""
         p = self.p
         crossing = p.crossings_at["nlp"][r]
         speeds = np.asarray(speeds, float)
         t = crossing.times(speeds)
         crit = np.zeros(speeds.size)
-        travel = np.zeros(speeds.size)
+        rows = {kind: np.full(speeds.size, -np.inf) for kind in self.at_limit}
+        needed = (crossing.deflection_rows() if "travel" in rows else ()) + (
+            _TYRE_ROWS if {"tyre-load", "lift-off"} & set(rows) else ())
         for load in range(len(p.load_vectors)):
             B = np.stack([p.bus_vector(d, load) for d in designs], axis=1)
             if p.metric == "peak":
-                Y = crossing.evaluate(B, speeds, _ROWS[:4] + crossing.deflection_rows() if self.travel_max is not None
-                                      else _ROWS[:4])
+                Y = crossing.evaluate(B, speeds, _ROWS[:4] + needed)
                 for seat in p.binding_seats:
                     f, df = crossing.seat_motion(Y, seat)
                     crit = np.maximum(crit, hermite_peak(t, f, df, crossing.runs))
             else:
                 crit = np.maximum(crit, np.max(crossing.comfort(B, speeds, p.binding_seats, p.metric), axis=0))
-                Y = crossing.evaluate(B, speeds, crossing.deflection_rows()) if self.travel_max is not None else None
-            if self.travel_max is not None:
-                for axle in ("front", "rear"):
-                    f, df = crossing.deflection(Y, axle)
-                    travel = np.maximum(travel, hermite_peak(t, f, df, crossing.runs))
-        return crit, travel
+                Y = crossing.evaluate(B, speeds, needed) if needed else None
+            for axle in ("front", "rear") if rows else ():
+                for kind in rows:
+                    if kind == "travel":
+                        value = hermite_peak(t, *crossing.deflection(Y, axle), crossing.runs)
+                    else:  # the dynamic tyre load |demand - F0| / F0, or the unloading (F0 - demand) / F0
+                        f, df = crossing.tyre_load(Y, axle)
+                        value = (hermite_peak(t, f, df, crossing.runs) if kind == "tyre-load"
+                                 else hermite_max(t, -f, -df, crossing.runs))
+                    rows[kind] = np.maximum(rows[kind], value)
+        return crit, rows
 
     def evaluate(self, free) -> Point:
         """The verified limit of a design and the violation of its other constraints."""
@@ -130,11 +152,11 @@ class LimitSearch:
         per_road = [comfort_bands(c, buses, p.comfort_seats, self.sl, self.limit, p.metric) for c in p.crossings]
         limits = [r["recommended_limit"] for r in per_road]
         violation = 0.0
-        if self.travel_max is not None and all(v is not None for v in limits):
+        if self.at_limit and all(v is not None for v in limits):
             for r, v in enumerate(limits):
-                _, travel = self.peaks(r, design[None, :], np.array([v]))
-                violation = max(violation, travel[0] / self.travel_max - 1)
-        violation = max(violation, self._frequency_violation(free))
+                _, rows = self.peaks(r, design[None, :], np.array([v]))
+                violation = max(violation, *(rows[kind][0] / bound - 1 for kind, bound in self.at_limit.items()))
+        violation = max(violation, self._frequency_violation(free), self._road_friendly_violation(free))
         if any(v is None for v in limits):
             # Not comfortable even at v_min: rank by how far above the threshold it is there.
             excess = max(r["criterion_at_v_min"] / self.limit - 1 for r in per_road)
@@ -154,6 +176,21 @@ class LimitSearch:
             return 0.0
         f = self._frequencies(free)
         return float(max(0.0, np.max((bounds[0] - f) / bounds[0]), np.max((f - bounds[1]) / bounds[1])))
+
+    def _road_friendly(self, free) -> tuple[np.ndarray, np.ndarray]:
+        """The road-friendly rows of every load case and axle, scaled to their bounds: ``F^2 /
+        F^2_max`` (must be <= 1) and the damping ratio over its minimum (must be >= 1)."""
+        p = self.p
+        design = p.full_design(free)
+        values = [road_friendly_values(p.model_module, p.bus_vector(design, load)) for load in range(len(p.load_vectors))]
+        return (np.array([v["frequency_squared"] for v in values], float).ravel() / FREQUENCY_SQUARED_MAX,
+                np.array([v["damping"] for v in values], float).ravel() / DAMPING_MIN)
+
+    def _road_friendly_violation(self, free) -> float:
+        if not self.p.settings.road_friendly:
+            return 0.0
+        upper, lower = self._road_friendly(free)
+        return float(max(0.0, np.max(upper - 1), np.max(1 - lower)))
 
     # -- the local model ----------------------------------------------------------------------------
     def humps(self, found: dict, below: float) -> list[float]:
@@ -189,7 +226,7 @@ class LimitSearch:
             designs += [point.free, point.free]
             V += [L + STEP_SPEED, L - STEP_SPEED]
             D = np.array([self.p.full_design(f) for f in designs])
-            crit, travel = self.peaks(r, D, np.array(V))
+            crit, rows = self.peaks(r, D, np.array(V))
             m = len(offsets)
             grad = lambda y, j: np.array([(y[j * m + 1 + 2 * i] - y[j * m + 2 + 2 * i]) / (2 * h[i]) for i in range(n)])
             dC_dv = (crit[-2] - crit[-1]) / (2 * STEP_SPEED)
@@ -201,15 +238,21 @@ class LimitSearch:
                 dL = -dC_dd / dC_dv
             road = {"limit": L, "dlimit": dL, "dC_dv": dC_dv,
                     "humps": [(crit[j * m], grad(crit, j)) for j in range(1, len(speeds))]}
-            if self.travel_max is not None:
-                road["travel"] = (travel[0], grad(travel, 0), (travel[-2] - travel[-1]) / (2 * STEP_SPEED))
+            # Each constraint at the limit: its value, gradient and rate with the speed [unit, unit/(m/s)].
+            road["at_limit"] = {kind: (y[0], grad(y, 0), (y[-2] - y[-1]) / (2 * STEP_SPEED)) for kind, y in rows.items()}
             roads.append(road)
         out = {"roads": roads}
+
+        def linear(fn):  # value and Jacobian of a closed-form function of the design by central differences
+            return fn(point.free), np.stack([(np.asarray(fn(point.free + h[i] * np.eye(n)[i]))
+                                              - np.asarray(fn(point.free - h[i] * np.eye(n)[i]))) / (2 * h[i])
+                                             for i in range(n)], axis=-1)
+
         if self.p.settings.frequency_bounds is not None:
-            f0 = self._frequencies(point.free)
-            J = np.stack([(self._frequencies(point.free + h[i] * np.eye(n)[i])
-                           - self._frequencies(point.free - h[i] * np.eye(n)[i])) / (2 * h[i]) for i in range(n)], axis=1)
-            out["frequency"] = (f0, J)
+            out["frequency"] = linear(self._frequencies)
+        if self.p.settings.road_friendly:
+            (upper, J_upper), (lower, J_lower) = (linear(lambda f, k=k: self._road_friendly(f)[k]) for k in (0, 1))
+            out["road_friendly"] = (upper, J_upper, lower, J_lower)
         return out
 
     def step(self, point: Point, model: dict, radius: np.ndarray) -> tuple[np.ndarray, float]:
@@ -227,11 +270,13 @@ class LimitSearch:
                 g.append(ca.dot(ca.DM(grad * scale), s) / self.limit)
                 lbg.append(-np.inf)
                 ubg.append(max(1 - HUMP_MARGIN, value / self.limit) - value / self.limit)
-            if "travel" in road:
-                value, grad, rate = road["travel"]
+            for kind, (value, grad, rate) in road["at_limit"].items():
+                # Evaluated at the road's verified limit L(d): the total derivative along it, not at
+                # the LP's t (a t below L would promise relief that no design delivers).
                 e = ca.SX.sym(f"e{len(slacks)}")
                 slacks.append(e)
-                g.append((value + ca.dot(ca.DM(grad * scale), s) + rate * (t - road["limit"])) / self.travel_max - e)
+                total = ca.DM((grad + rate * road["dlimit"]) * scale)
+                g.append((value + ca.dot(total, s)) / self.at_limit[kind] - e)
                 lbg.append(-np.inf)
                 ubg.append(1.0)
         if "frequency" in model:
@@ -244,6 +289,14 @@ class LimitSearch:
                 g += [value / lo + e, value / hi - e]
                 lbg += [1.0, -np.inf]
                 ubg += [np.inf, 1.0]
+        if "road_friendly" in model:  # F^2 / F^2_max <= 1 and damping / minimum >= 1, both scaled already
+            upper, J_upper, lower, J_lower = model["road_friendly"]
+            for k in range(upper.size):
+                e = ca.SX.sym(f"e{len(slacks)}")
+                slacks.append(e)
+                g += [upper[k] + ca.dot(ca.DM(J_upper[k] * scale), s) - e, lower[k] + ca.dot(ca.DM(J_lower[k] * scale), s) + e]
+                lbg += [-np.inf, 1.0]
+                ubg += [1.0, np.inf]
         e = ca.vertcat(*slacks) if slacks else ca.SX(0, 1)
         x = ca.vertcat(s, t, e)
         f = -t + PENALTY * ca.sum1(e) if slacks else -t

@@ -6,8 +6,9 @@ Method
 The optimum of :func:`busopt.optimize.optimize` (``peak`` and ``comfort`` objectives) solves the
 epigraph NLP ``min gamma`` s.t. ``c_i(x, p) <= 0`` over sample rows (:mod:`busopt.optimize.nlp`).
 Here the same rows are written again with the parameters ``p`` as CasADi symbols (mass, pitch
-inertia, CG position, the bus's damping, every scenario speed, the comfort limit, the travel and
-sag bounds) and the NLP is solved once more from the optimum at ``p0`` to a tight tolerance. Its
+inertia, CG position, the bus's damping, every scenario speed, the comfort limit, the travel,
+dynamic tyre load and sag bounds; the rows of ``no_lift_off`` and ``road_friendly`` too, with
+their fixed bounds: :mod:`busopt.optimize.post_optimal_rows`) and the NLP is solved once more from the optimum at ``p0`` to a tight tolerance. Its
 active set ``A`` is the rows whose multiplier exceeds :data:`MIN_LAMBDA` and the active variable
 bounds. The active sample rows of each hump are then replaced by the hump's continuous maximum
 (:mod:`busopt.optimize.post_optimal_peaks`: the refined peak that ``optimize`` reports; a sampled
@@ -34,11 +35,12 @@ import casadi as ca
 import numpy as np
 
 from ..bus import ParameterError
-from ..crossing import OUTPUT_ROW, crossing_comfort_function, model_output_row, suspension_deflection_rows
-from ..models.common import parameter_names, seat_mix
+from ..crossing import crossing_comfort_function
+from ..models.common import parameter_names
 from .nlp import SCALE
-from .problem import DESIGN, frequencies, refuse_road_holding, sags
+from .problem import DESIGN
 from .post_optimal_peaks import HumpRows
+from .post_optimal_rows import row_label, series_signal, static_rows
 from .post_optimal_result import PostOptimalResult
 from .run import Run
 
@@ -52,7 +54,8 @@ RESOLVE_TOL = 1e-11
 #: Bus fields that may be parameters (the CG moves with the wheelbase fixed).
 BUS_PARAMETERS = ("mass", "pitch_inertia", "cg_to_front_axle", "c_front", "c_rear")
 _UNITS = {"mass": "kg", "pitch_inertia": "kg m^2", "cg_to_front_axle": "m", "c_front": "N s/m", "c_rear": "N s/m",
-          "travel_max": "m", "sag_min": "m", "sag_max": "m", "frequency_min": "Hz", "frequency_max": "Hz"}
+          "travel_max": "m", "sag_min": "m", "sag_max": "m", "frequency_min": "Hz", "frequency_max": "Hz",
+          "dynamic_tyre_load_max": "1"}
 
 
 class PostOptimal:
@@ -71,7 +74,6 @@ class PostOptimal:
     def __init__(self, inputs, settings, design):
         if settings.objective == "max-speed-limit":
             raise ParameterError("post-optimal sensitivity supports optimize.objective = peak or comfort, not max-speed-limit")
-        refuse_road_holding(settings, "post-optimal sensitivity")  # its parametric rows have no tyres
         self.run = Run(inputs, settings, lambda message: None)
         self.p, self.solver = self.run.p, self.run.solver
         self.design = np.asarray(design, dtype=float)
@@ -103,9 +105,10 @@ class PostOptimal:
         if p.comfort_limit is not None:
             names.append("comfort_limit")
             values.append(p.comfort_limit)
-        if s.travel_max is not None:
-            names.append("travel_max")
-            values.append(s.travel_max)
+        for key in ("travel_max", "dynamic_tyre_load_max"):
+            if getattr(s, key) is not None:
+                names.append(key)
+                values.append(getattr(s, key))
         for key, pair in (("sag", s.sag_bounds), ("frequency", s.frequency_bounds)):
             if pair is not None:
                 names += [f"{key}_min", f"{key}_max"]
@@ -119,6 +122,10 @@ class PostOptimal:
 
     def _param(self, name: str, P):
         return P[self.names.index(name)]
+
+    def parameter(self, name: str):
+        """The symbol of parameter ``name`` (``travel_max``, ``sag_min``, ...)."""
+        return self._param(name, self.P)
 
     def bus_vector(self, design, load: int, P):
         """The model's parameter vector of a design under a load case, with the parameters ``P``."""
@@ -137,7 +144,10 @@ class PostOptimal:
         return self._param(f"speed@{value:g}", P)
 
     def bound(self, kind: str, P):
-        return self._param("comfort_limit" if kind == "comfort" else "travel_max", P)
+        """The bound of a series kind: a parameter, or the unloading's fixed 1 (no lift-off)."""
+        if kind == "lift-off":
+            return 1.0
+        return self._param({"comfort": "comfort_limit", "travel": "travel_max"}.get(kind, "dynamic_tyre_load_max"), P)
 
     # -- rows ----------------------------------------------------------------------------------------
     def _rows(self):
@@ -157,7 +167,7 @@ class PostOptimal:
                 values, positions = M[p.metric_seats.index(ser.quantity[1])], [None]
             else:
                 values, positions = self._sample_values(k, Y, speed)
-            for sign in (1.0, -1.0):
+            for sign in (1.0,) if ser.one_sided else (1.0, -1.0):
                 if ser.kind == "objective":
                     c.append(sign * values - phys[-1])
                 else:
@@ -165,7 +175,7 @@ class PostOptimal:
                     c.append((sign * values - self.bound(ser.kind, self.P)) / ser.bound)
                 rows += [{"kind": ser.kind, "series": k, "position": pos, "sign": sign} for pos in positions]
         for load in range(len(p.load_vectors)):
-            self._static_rows(self.bus_vector(design, load, self.P), load, c, rows)
+            static_rows(self, self.bus_vector(design, load, self.P), load, c, rows)
         return ca.vertcat(*c), rows
 
     def _scenario_outputs(self, design) -> dict:
@@ -187,13 +197,7 @@ class PostOptimal:
         Hermite interpolant at 1/3 and 2/3 (as the NLP imposes it); positions in samples."""
         ser, crossing = self.p.series[k], self.p.crossings[self.p.series[k].route]
         idx = sorted(self.selection[k])
-        if ser.quantity[0] == "seat":
-            w = ser.quantity[1] / self.p.L
-            value = seat_mix(Y[OUTPUT_ROW["ddz_front"], :], Y[OUTPUT_ROW["ddz_rear"], :], w)
-            rate = seat_mix(Y[OUTPUT_ROW["jerk_front"], :], Y[OUTPUT_ROW["jerk_rear"], :], w)
-        else:
-            row_of = {**OUTPUT_ROW, **model_output_row(self.p.model)}  # halfcar4: body over wheel, as the NLP's
-            value, rate = suspension_deflection_rows(self.p.model, lambda name: Y[row_of[name], :])(ser.quantity[1])
+        value, rate = series_signal(self.p, ser, Y)
         self.signals[k] = (value, rate, speed)
         values, positions = [ca.vec(value[idx])], [float(i) for i in idx]
         pairs = [i for i in idx if i + 1 in self.selection[k] and i + 1 not in crossing.phase_starts]
@@ -207,19 +211,6 @@ class PostOptimal:
                 values.append(ca.vec(h00 * a0 + h10 * m0 + h01 * a1 + h11 * m1))
                 positions += [i + u for i in pairs]
         return ca.vertcat(*values), positions
-
-    def _static_rows(self, vec, load: int, c: list, rows: list) -> None:
-        """Sag and natural-frequency rows of one load case (``c <= 0``, scaled by the nominal bound)."""
-        s = self.p.settings
-        for key, pair, values in (("sag", s.sag_bounds, lambda: sags(vec, self.p.model)),
-                                  ("frequency", s.frequency_bounds, lambda: frequencies(self.p.model, vec))):
-            if pair is None:
-                continue
-            lo, hi = self._param(f"{key}_min", self.P), self._param(f"{key}_max", self.P)
-            scale = pair[1] if key == "sag" else 1.0
-            for index, value in enumerate(values()):
-                c += [(value - hi) / scale, (lo - value) / scale]
-                rows += [{"kind": key, "load": load, "index": index, "sense": sense} for sense in ("<=", ">=")]
 
     # -- solve and differentiate ---------------------------------------------------------------------
     def solve(self, values=None, x0=None) -> dict:
@@ -351,22 +342,8 @@ class PostOptimal:
 
     # -- reporting ------------------------------------------------------------------------------------
     def label(self, i: int) -> str:
-        """What row ``i`` imposes, in words."""
-        row, p = self.rows[i], self.p
-        if row["kind"] in ("sag", "frequency"):
-            side = (("front", "rear") if row["kind"] == "sag" else ("bounce", "pitch"))[row["index"]]
-            bound = "max" if row["sense"] == "<=" else "min"
-            suffix = f" ({p.load_names[row['load']]})" if len(p.load_vectors) > 1 else ""
-            return f"{row['kind']} {side} {bound}{suffix}"
-        ser = p.series[row["series"]]
-        what = {"objective": "objective", "comfort": "comfort", "travel": "travel"}[ser.kind]
-        where = f"{p.scenario_label(ser.route, ser.scenario)}"
-        quantity = (f"deflection {ser.quantity[1]}" if ser.quantity[0] == "deflection"
-                    else f"{'|a|' if ser.quantity[0] == 'seat' else p.metric} at seat@{ser.quantity[1]}")
-        if row["position"] is None:
-            return f"{what}: {quantity}, {where}"
-        x = np.interp(row["position"], np.arange(p.crossings[ser.route].x.size), p.crossings[ser.route].x)
-        return f"{what}: {quantity}, {where}, x = {x:.3f} m"
+        """What row ``i`` imposes, in words (:func:`busopt.optimize.post_optimal_rows.row_label`)."""
+        return row_label(self, i)
 
     def _same_hump(self, rows: list) -> set:
         """Rows of the same series, sign and contiguous run of selected samples as an active row."""

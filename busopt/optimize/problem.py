@@ -16,8 +16,7 @@ from ..peaks import hermite_max
 from ..simulate import hermite_peak, seat_name
 from ..speed_limit import road_names
 from ..validation import check_on_body
-from .road_holding import check_road_holding, frequency_hz, refuse_road_holding, road_friendly_values  # noqa: F401
-# (refuse_road_holding: for the analyses built on a Problem, :mod:`busopt.optimize.post_optimal`)
+from .road_holding import check_road_holding, frequency_hz, road_friendly_values  # noqa: F401
 from .settings import ROAD_FRIENDLY_DAMPING_MIN, ROAD_FRIENDLY_FREQUENCY_MAX, OptimizeSettings
 
 #: The design variables a run may free, in the order of a design 4-vector.

@@ -39,7 +39,7 @@ from ..models.common import output_rows, unpack
 from ..tyres import tyre_metrics, tyres_from_rows
 from .settings import ROAD_FRIENDLY_DAMPING_MIN, ROAD_FRIENDLY_FREQUENCY_MAX, TYRE_CONSTRAINTS
 
-__all__ = ["has_tyres", "check_road_holding", "refuse_road_holding", "road_friendly_values", "frequency_hz", "tyre_report"]
+__all__ = ["has_tyres", "check_road_holding", "road_friendly_values", "frequency_hz", "tyre_report"]
 
 
 def has_tyres(model) -> bool:
@@ -54,8 +54,8 @@ def check_road_holding(model, settings) -> None:
     ------
     ParameterError
         A tyre constraint on a model without tyres; ``road_friendly`` on a model without dampers
-        or :func:`ride_rates`; either with ``objective = "max-speed-limit"`` (its trust-region
-        search imposes comfort, travel and natural frequencies only).
+        or :func:`ride_rates`. ``objective = "max-speed-limit"`` takes all three
+        (:mod:`busopt.optimize.limit_search`: the tyre rows at the limit, like travel).
     """
     given = [(key, getattr(settings, key)) for key in TYRE_CONSTRAINTS if getattr(settings, key) not in (None, False)]
     for key, value in given:
@@ -63,23 +63,9 @@ def check_road_holding(model, settings) -> None:
             raise ParameterError(f"optimize.{key} = {_toml(value)} needs a model with tyres, but run.model "
                                  f"{model.name!r} has none: remove it or use model 'halfcar4'")
     if settings.road_friendly:
-        given.append(("road_friendly", True))
         if not (model.accepts_dampers and hasattr(model, "ride_rates")):
             raise ParameterError(f"optimize.road_friendly = true needs a model with dampers, but run.model "
                                  f"{model.name!r} has none: remove it or use model 'halfcar' or 'halfcar4'")
-    if given and settings.objective == "max-speed-limit":
-        key, value = given[0]
-        raise ParameterError(f"optimize.{key} = {_toml(value)} is not available with optimize.objective = "
-                             "'max-speed-limit' (use 'peak' or 'comfort')")
-
-
-def refuse_road_holding(settings, what: str) -> None:
-    """Raise :class:`ParameterError` naming the first road-holding key set in ``settings`` that
-    ``what`` (an analysis that does not impose them) cannot take."""
-    for key in (*TYRE_CONSTRAINTS, "road_friendly"):
-        if getattr(settings, key) not in (None, False):
-            raise ParameterError(f"{what} does not support optimize.{key} = {_toml(getattr(settings, key))}: "
-                                 "remove it from [optimize]")
 
 
 def _toml(value) -> str:
