@@ -139,3 +139,40 @@ def test_an_active_dynamic_tyre_load_bound_lowers_the_maximum_speed_limit_and_bi
     assert bound * (1 - 2e-3) <= fraction <= bound * (1 + tol), (fraction, bound)
     rows = [c for c in result["constraints"] if c["kind"] == "tyre-load"]
     assert len(rows) == 2 and any(c["active"] for c in rows) and all(c["satisfied"] for c in rows), rows
+
+
+# -- post-optimal sensitivity -------------------------------------------------------------------------
+
+
+def test_post_optimal_rows_are_the_nlps_tyre_rows_and_the_directives_limits():
+    """The parametric rows at the nominal parameters: the tyre load and the unloading equal the
+    problem's own series at the selected samples, the road-friendly rows the directive's formulas
+    written again (F^2 / F^2_max - 1 <= 0, 1 - zeta / 0.2 <= 0)."""
+    import casadi as ca
+
+    from busopt.optimize.post_optimal import PostOptimal
+
+    # A lightly damped bus over a 75 mm hump at 11 m/s: its front wheel nearly leaves the road, so
+    # the unloading rows are selected (within CANDIDATE_FRACTION of their bound).
+    light = CITY.replace(c_front=1000.0, c_rear=5000.0)
+    design = np.array([3e5, 4e5, light.c_front, light.c_rear])
+    settings = OptimizeSettings(dynamic_tyre_load_max=0.1, no_lift_off=True, road_friendly=True)
+    inputs = dataclasses.replace(_inputs(), bus=light, routes=(Route.single(Hump(0.075, 3.7)),), speeds=(11.0,))
+    po = PostOptimal(inputs, settings, design)
+    assert "dynamic_tyre_load_max" in po.names
+    x = np.r_[design[:2], po.top] / po.solver.scales
+    sims = po.p.simulate_designs(design[None, :], accuracy="nlp")
+    kinds = set()
+    for k, (value, _, _) in po.signals.items():
+        kinds.add(po.p.series[k].kind)
+        got = np.asarray(ca.Function("row", [po.X, po.P], [value])(x, po.values)).ravel()
+        np.testing.assert_allclose(got, po.p.series_values(sims, k, refined=False)[0][0], rtol=0, atol=1e-9)
+    assert {"tyre-load", "lift-off"} <= kinds, kinds
+    c = np.asarray(po.function(x, po.values)).ravel()
+    bus = light.replace(k_front=design[0], k_rear=design[1])
+    for i, row in enumerate(po.rows):
+        if row["kind"] in ("rf-frequency", "rf-damping"):
+            f2, zeta = _directive(bus, row["index"])
+            want = f2 / (2 * math.pi * 2.0) ** 2 - 1 if row["kind"] == "rf-frequency" else 1 - zeta / 0.2
+            assert c[i] == pytest.approx(want, rel=1e-12, abs=1e-14), po.label(i)
+    assert sum(row["kind"].startswith("rf-") for row in po.rows) == 4
