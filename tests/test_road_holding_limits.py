@@ -59,7 +59,8 @@ def _fraction_at(bus, speed) -> float:
     """max over the axles of a fresh simulate's peak |F - F0| / F0 at ``speed`` [m/s]."""
     res = simulate(bus, HUMP, speed, model="halfcar4", tail=5.0, options=OPTIONS)
     summary = res.summary()
-    return max(summary[a]["all"]["peak_dynamic_tyre_load"] / res.tyres[a].static_load for a in ("front_axle", "rear_axle"))
+    return max(summary[axle]["all"]["peak_dynamic_tyre_load"] / res.tyres[axle].static_load
+               for axle in ("front_axle", "rear_axle"))
 
 
 def test_a_design_breaking_the_tyre_bound_at_its_limit_is_penalised_by_simulates_tyre_load():

@@ -106,8 +106,9 @@ class LimitSearch:
         self.travel_max = p.settings.travel_max
         s = p.settings
         #: The constraints on the crossing at the limit, by kind, and their bounds.
-        self.at_limit = {kind: bound for kind, bound in (("travel", s.travel_max), ("tyre-load", s.dynamic_tyre_load_max),
-                                                          ("lift-off", 1.0 if s.no_lift_off else None)) if bound is not None}
+        bounds = (("travel", s.travel_max), ("tyre-load", s.dynamic_tyre_load_max),
+                  ("lift-off", 1.0 if s.no_lift_off else None))
+        self.at_limit = {kind: bound for kind, bound in bounds if bound is not None}
 
     # -- evaluation -------------------------------------------------------------------------------
     def peaks(self, r: int, designs: np.ndarray, speeds: np.ndarray) -> tuple[np.ndarray, dict]:
@@ -182,7 +183,8 @@ class LimitSearch:
         F^2_max`` (must be <= 1) and the damping ratio over its minimum (must be >= 1)."""
         p = self.p
         design = p.full_design(free)
-        values = [road_friendly_values(p.model_module, p.bus_vector(design, load)) for load in range(len(p.load_vectors))]
+        values = [road_friendly_values(p.model_module, p.bus_vector(design, load))
+                  for load in range(len(p.load_vectors))]
         return (np.array([v["frequency_squared"] for v in values], float).ravel() / FREQUENCY_SQUARED_MAX,
                 np.array([v["damping"] for v in values], float).ravel() / DAMPING_MIN)
 
@@ -239,7 +241,8 @@ class LimitSearch:
             road = {"limit": L, "dlimit": dL, "dC_dv": dC_dv,
                     "humps": [(crit[j * m], grad(crit, j)) for j in range(1, len(speeds))]}
             # Each constraint at the limit: its value, gradient and rate with the speed [unit, unit/(m/s)].
-            road["at_limit"] = {kind: (y[0], grad(y, 0), (y[-2] - y[-1]) / (2 * STEP_SPEED)) for kind, y in rows.items()}
+            road["at_limit"] = {kind: (y[0], grad(y, 0), (y[-2] - y[-1]) / (2 * STEP_SPEED))
+                                for kind, y in rows.items()}
             roads.append(road)
         out = {"roads": roads}
 
@@ -294,7 +297,8 @@ class LimitSearch:
             for k in range(upper.size):
                 e = ca.SX.sym(f"e{len(slacks)}")
                 slacks.append(e)
-                g += [upper[k] + ca.dot(ca.DM(J_upper[k] * scale), s) - e, lower[k] + ca.dot(ca.DM(J_lower[k] * scale), s) + e]
+                g += [upper[k] + ca.dot(ca.DM(J_upper[k] * scale), s) - e,
+                      lower[k] + ca.dot(ca.DM(J_lower[k] * scale), s) + e]
                 lbg += [-np.inf, 1.0]
                 ubg += [1.0, np.inf]
         e = ca.vertcat(*slacks) if slacks else ca.SX(0, 1)
