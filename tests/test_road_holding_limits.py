@@ -177,3 +177,48 @@ def test_post_optimal_rows_are_the_nlps_tyre_rows_and_the_directives_limits():
             want = f2 / (2 * math.pi * 2.0) ** 2 - 1 if row["kind"] == "rf-frequency" else 1 - zeta / 0.2
             assert c[i] == pytest.approx(want, rel=1e-12, abs=1e-14), po.label(i)
     assert sum(row["kind"].startswith("rf-") for row in po.rows) == 4
+
+
+@pytest.mark.slow  # ~6 min on the shared machine: five free variables, eight parameters, 16 re-solves
+def test_post_optimal_derivatives_with_an_active_tyre_bound_match_re_solved_optima():
+    """Free damping over the 50 mm hump at 8 m/s with ``dynamic_tyre_load_max = 0.4``: the front
+    tyre row is active at the optimum; every derivative against central differences of the refined
+    optimum (IPOPT re-solve and Newton on the refined KKT equations) at p +- 1e-4 p."""
+    from busopt.optimize.post_optimal import PostOptimal
+    from busopt.optimize.problem import DESIGN
+
+    inputs = dataclasses.replace(_inputs(), criterion=ComfortCriterion("peak", 0.5))
+    settings = OptimizeSettings(free_damping=True, scan_points=5, scan_points_damping=2, starts=1,
+                                dynamic_tyre_load_max=0.4, tol=1e-10)
+    result = optimize(inputs.bus, inputs.routes, inputs.speeds, settings, model="halfcar4", tail=5.0,
+                      options=OPTIONS, criterion=inputs.criterion, seats=SEATS)
+    assert result.success, result.message
+    po = PostOptimal(inputs, settings, [getattr(result, n) for n in DESIGN])
+    out = po.sensitivities()
+    active = [a["name"] for a in out.to_dict()["active"]]
+    assert any(name.startswith("dynamic tyre load") for name in active), active
+    x0 = po.solve()["x"]
+
+    def outputs(values):
+        opt = po.optimum_at(values, x0)
+        assert opt["sol"]["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+        # On halfcar4 the Newton (chord) steps of the refined KKT point stall at a residual of
+        # ~2e-9 (measured), above the 1e-10 it asks for: the crossing's noise with bounded steps.
+        residuals = [float(w.split("residual ")[1].rstrip(")")) for w in opt["warnings"]
+                     if "refined KKT point did not converge" in w]
+        assert len(residuals) == len(opt["warnings"]) and all(r < 1e-8 for r in residuals), opt["warnings"]
+        kf, kr, cf, cr, gamma = opt["physical"]
+        return np.array([kf, kr, cf, cr, kr / kf, gamma])
+
+    y0 = outputs(po.values)
+    assert list(out.outputs) == ["k_front", "k_rear", "c_front", "c_rear", "ratio", "objective"]
+    assert np.allclose([out.optimum[o] for o in out.outputs], y0, rtol=1e-9)
+    for j, name in enumerate(out.parameters):
+        h = 1e-4 * abs(po.values[j])
+        up, down = po.values.copy(), po.values.copy()
+        up[j] += h
+        down[j] -= h
+        fd = (outputs(up) - outputs(down)) / (2 * h)
+        d = out.derivatives[:, j]
+        floor = 1e-6 * np.abs(y0) / abs(po.values[j])  # a parameter with no effect: the re-solves' noise
+        assert np.all(np.abs(d - fd) <= 1e-3 * np.abs(d) + floor), (name, d, fd)

@@ -10,8 +10,9 @@ Side view, bus driving to the left, displacements positive up (from static equil
         ______________(O)_____ y_A = y(x) ______________________(O)_____ y_B = y(x - L) ___
 
 The suspension acts between the body point above an axle and its wheel, the tyre between the
-wheel and the road (point contact). The suspension force on the body and the dynamic tyre force
-on the wheel are
+wheel and the road (point contact; with ``bus.tyre_contact_length`` the engine hands the model
+the road averaged over the footprint, :mod:`busopt.footprint`). The suspension force on the body
+and the dynamic tyre force on the wheel are
 
     F_sA = -k_f (z_A - z_uf) - c_f (z_A' - z_uf'),
     F_tA = max(-F0_A, k_tf (y_A - z_uf) + c_tf (y_A' - z_uf')),
