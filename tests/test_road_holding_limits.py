@@ -179,7 +179,7 @@ def test_post_optimal_rows_are_the_nlps_tyre_rows_and_the_directives_limits():
     assert sum(row["kind"].startswith("rf-") for row in po.rows) == 4
 
 
-@pytest.mark.slow  # ~6 min on the shared machine: five free variables, eight parameters, 16 re-solves
+@pytest.mark.slow  # ~30 min on the loaded shared machine: 16 re-solves, Newton refined (150-250 s a parameter)
 def test_post_optimal_derivatives_with_an_active_tyre_bound_match_re_solved_optima():
     """Free damping over the 50 mm hump at 8 m/s with ``dynamic_tyre_load_max = 0.4``: the front
     tyre row is active at the optimum; every derivative against central differences of the refined
