@@ -182,8 +182,11 @@ def test_post_optimal_rows_are_the_nlps_tyre_rows_and_the_directives_limits():
 @pytest.mark.slow  # ~30 min on the loaded shared machine: 16 re-solves, Newton refined (150-250 s a parameter)
 def test_post_optimal_derivatives_with_an_active_tyre_bound_match_re_solved_optima():
     """Free damping over the 50 mm hump at 8 m/s with ``dynamic_tyre_load_max = 0.4``: the front
-    tyre row is active at the optimum; every derivative against central differences of the refined
-    optimum (IPOPT re-solve and Newton on the refined KKT equations) at p +- 1e-4 p."""
+    tyre row is active at the optimum (multiplier 1.72); every derivative against central
+    differences of the refined optimum (IPOPT re-solve and Newton on the refined KKT equations).
+    Measured (run piecewise on the loaded machine): mass 1.4e-4, pitch inertia 6e-5, CG 1e-5,
+    speed 5e-4 (at 1e-6 steps), dynamic_tyre_load_max 2e-5, sag_max 1e-3 relative (7e-5 as an
+    elasticity); travel_max inactive (0 and 0), sag_min inactive (noise, elasticity 7e-5)."""
     from busopt.optimize.post_optimal import PostOptimal
     from busopt.optimize.problem import DESIGN
 
@@ -216,11 +219,16 @@ def test_post_optimal_derivatives_with_an_active_tyre_bound_match_re_solved_opti
     assert list(out.outputs) == ["k_front", "k_rear", "c_front", "c_rear", "ratio", "objective"]
     assert np.allclose([out.optimum[o] for o in out.outputs], y0, rtol=1e-9)
     for j, name in enumerate(out.parameters):
-        h = 1e-4 * abs(po.values[j])
+        # The speed's active set holds only within ~1e-4 of it: at +-1e-4 the re-solves land on
+        # another one (differences ~1e8 against a derivative of -1.1e5 N/m per m/s); at +-1e-6
+        # they agree within 5e-4 (measured, as the other parameters' within 1e-3 at 1e-4).
+        h = (1e-6 if name.startswith("speed@") else 1e-4) * abs(po.values[j])
         up, down = po.values.copy(), po.values.copy()
         up[j] += h
         down[j] -= h
         fd = (outputs(up) - outputs(down)) / (2 * h)
         d = out.derivatives[:, j]
-        floor = 1e-6 * np.abs(y0) / abs(po.values[j])  # a parameter with no effect: the re-solves' noise
+        # A parameter with no effect (sag_min, inactive) shows the re-solves' noise: a KKT residual
+        # of ~1e-8 over h = 1e-4 p, an elasticity of ~1e-4 (measured 7e-5).
+        floor = 3e-4 * np.abs(y0) / abs(po.values[j])
         assert np.all(np.abs(d - fd) <= 1e-3 * np.abs(d) + floor), (name, d, fd)
