@@ -126,8 +126,12 @@ def linear_model(bus: Bus, model: str = "halfcar") -> LinearModel:
     ------
     ParameterError
         When the model is not asymptotically stable (an undamped mode: ``paper``, or zero
-        damping): its stationary response to a random road is unbounded.
+        damping): its stationary response to a random road is unbounded; or when the bus has a
+        tyre footprint (``tyre_contact_length``), which the spectral path does not filter by yet.
     """
+    if bus.tyre_contact_length:
+        raise ParameterError(f"bus.tyre_contact_length = {bus.tyre_contact_length:g} m: the spectral ride has no "
+                             "footprint filter yet; set it to 0 for busopt ride and optimize.objective = 'ride'")
     module = get_model(model)
     A, B, C, D = (np.asarray(m, dtype=float) for m in linear_function(model)(pack(module, bus)))
     lam, V = np.linalg.eig(A)
