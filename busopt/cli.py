@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from importlib.metadata import entry_points
 
@@ -69,8 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _engine_options(parser, what: str) -> None:
-    """``--workers N``, ``--scheduler ADDRESS``, ``--connect-timeout S`` (:mod:`busopt.sweep.engine`)."""
-    parser.add_argument("--workers", type=int, metavar="N", help=f"{what}start a dask LocalCluster of N worker processes")
+    """``--workers [N]``, ``--scheduler ADDRESS``, ``--connect-timeout S`` (:mod:`busopt.sweep.engine`)."""
+    parser.add_argument("--workers", type=int, nargs="?", const=os.cpu_count() or 1, metavar="N",
+                        help=f"{what}start a dask LocalCluster of N worker processes (N: default the core count)")
     parser.add_argument("--scheduler", metavar="ADDRESS", help=f"{what}use a running Dask scheduler (tcp://host:8786)")
     parser.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
                         help="seconds to wait for --scheduler (default 10)")

@@ -353,3 +353,13 @@ def test_cli_sensitivity_refuses_an_unreachable_scheduler_before_any_analysis(tm
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
     assert proc.stderr.startswith("busopt: error: --scheduler 'tcp://127.0.0.1:9' cannot be reached within 1 s")
     assert not (tmp_path / "out").exists() and list(tmp_path.iterdir()) == []
+
+
+def test_workers_alone_means_one_worker_per_core():
+    import os
+
+    from busopt.cli import build_parser
+    parse = build_parser().parse_args
+    assert parse(["sweep", "--workers"]).workers == (os.cpu_count() or 1)
+    assert parse(["sweep", "--workers", "3"]).workers == 3 and parse(["sweep"]).workers is None
+    assert parse(["sensitivity", "--workers"]).workers == (os.cpu_count() or 1)
