@@ -65,6 +65,19 @@ class StudySettings:
         IPOPT iteration cap.
     design_k : tuple of float
         Stiffness axis of the brute-force (k_front, k_rear) grid [N/m].
+    s_perturbation : float
+        Relative change of the fitted s in the audit's road variants (s ± this fraction).
+    speed_perturbation : float
+        Speed change [m/s] around the Table 6 speed at which Conclusion 3 is judged again.
+    plausible_rms_factor : float
+        A road variant is plausible when the printed tables' RMS on it is at most this times the fit's.
+    similar_factor : float
+        "Similar regardless of the speed": the largest of the four speeds' peaks at most this times
+        the smallest.
+    zeta_range : tuple of float
+        Damping ratios tried besides ``zeta``.
+    pitch_inertia_factors : tuple of float
+        Factors on the preset's pitch inertia tried (the paper gives none).
     """
 
     fast: bool = False
@@ -100,6 +113,12 @@ class StudySettings:
     nlp_starts: int = 3
     nlp_max_iter: int = 100
     design_k: tuple = field(default_factory=lambda: _design_axis(13))
+    s_perturbation: float = 0.03
+    speed_perturbation: float = 0.25
+    plausible_rms_factor: float = 2.0
+    similar_factor: float = 1.5
+    zeta_range: tuple = (0.15, 0.4)
+    pitch_inertia_factors: tuple = (0.7, 1.3)
 
     @classmethod
     def for_run(cls, fast: bool) -> "StudySettings":
@@ -124,5 +143,6 @@ class StudySettings:
         out["units"] = {
             "h": "m", "nominal_s": "m", "nominal_k": "N/m", "zeta": "1", "tail": "m", "tolerance": "1",
             "s_max": "m", "k_min": "N/m", "k_max": "N/m", "sweep": "m/s", "design_k": "N/m", "sample_spacing": "m",
+            "s_perturbation": "1", "speed_perturbation": "m/s", "zeta_range": "1", "pitch_inertia_factors": "1",
         }
         return out

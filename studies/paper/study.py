@@ -20,6 +20,7 @@ import numpy as np
 from busopt.bus import Bus
 
 from . import compute
+from .audit import audit_sections
 from .figures import draw_figures
 from .models import CONDITIONS
 from .report import build_report
@@ -194,6 +195,7 @@ def run_paper_study(out_folder: Path, fast: bool = False, progress=None) -> dict
     tables["nlp"] = compute.nlp_section(bus, tables["sets"], tables["design"], settings, progress)
     tables["conclusions"] = compute.conclusions_section(tables["resonance"], tables["groups"], tables["design"], settings,
                                                         tables["nlp"])
+    tables["audit"] = audit_sections(tables, bus, settings, progress)
     _with_display_units(tables)
     progress("figures")
     tables["figures"] = draw_figures(tables, crossings, bus, folder)

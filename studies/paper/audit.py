@@ -1,0 +1,391 @@
+"""The second edition's audit: every claim of the paper judged over the plausible range of what it
+does not state, with the evidence computed in the same run.
+
+Sections (each a JSON-ready dict of ``tables.json``):
+
+``envelope``
+    Eq. 11 solved in closed form on the cosine section (the exit-phase factor that makes the undamped
+    whole-crossing peak jagged, its envelope over exit phases and the phase average), for
+    Conclusion 2.
+``critique``
+    Eq. 16 substituted into Eq. 11: the residual force, the true particular solution, δ ≈ 2h.
+``cases``
+    Crossings of the three Table 6 groups at the paper's speeds on every road and model variant of
+    the plausible range (fitted s and k with either section length, s ± a few per cent, the
+    nominal what-if, damping ratio, pitch inertia, equal damping ratio per group, the other reading
+    of the paper's geometry); ``plausible`` is decided by the printed tables' RMS on each road.
+``claims``
+    One row per quoted claim: the outcome of every case and the verdict by :func:`claim_verdict`.
+``geometry``
+    Plausibility flags: static sags of the Table 6 springs, overhangs, the NLP's sag-set ratio.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from busopt.bus import Bus
+from busopt.loads import unloading_accelerations
+
+from .closed_form import paper_closed_form_condition, paper_omega
+from .compute import bus_of, dampers_of, paper_model_frequency, road_of, spec_by_key
+from .fit import FitSpec, verify
+from .models import RoadParameters, damped, simulate_model, simulated_peaks
+from .settings import StudySettings
+from .values import paper_values, table_entries
+
+__all__ = ["CLAIM_VERDICTS", "OUTCOMES", "audit_sections", "claim_verdict", "eq11_exit_factor", "eq11_tail_envelope"]
+
+#: Verdicts of a claim, strongest first.
+CLAIM_VERDICTS = ("robust holds", "holds", "depends", "fails", "untestable")
+#: Outcomes of one case; ``None`` = the case cannot judge the claim.
+OUTCOMES = ("holds", "depends", "tie", "fails")
+#: The case every claim is read on first: the fitted road, damped halfcar, the study's dampers.
+REFERENCE = "fit | halfcar, damped"
+
+
+def claim_verdict(cases: list[dict], majority: float = 2 / 3) -> str:
+    """The verdict of a claim from its cases (``{"outcome", "plausible", "reference"}``).
+
+    ``robust holds``: it holds in every plausible case (at least two). ``holds``: it holds in the
+    reference case(s) and in at least ``majority`` of the plausible cases, so that one case near a
+    tolerance cannot decide it. ``fails``: it holds or depends in no plausible case. ``depends``:
+    anything else. ``untestable``: no plausible case can judge it.
+    """
+    judged = [c for c in cases if c["plausible"] and c["outcome"] in OUTCOMES]
+    if not judged:
+        return "untestable"
+    outcomes = [c["outcome"] for c in judged]
+    if all(o == "holds" for o in outcomes) and len(outcomes) >= 2:
+        return "robust holds"
+    ref = [c for c in judged if c.get("reference")]
+    if ref and all(c["outcome"] == "holds" for c in ref) and outcomes.count("holds") >= majority * len(outcomes):
+        return "holds"
+    if not any(o in ("holds", "depends") for o in outcomes):
+        return "fails"
+    return "depends"
+
+
+# -- Eq. 11 in closed form --------------------------------------------------------------------------
+
+
+def eq11_exit_factor(omega: float, section_length: float, v: float) -> float:
+    """``|sin(ω Λ/(2v))|``: the share of its envelope the free vibration keeps after the front wheel
+    leaves the section (Eq. 11 from rest, ``δ = A (cos Ωt − cos ωt)``, leaves with ``cos ΩΛ/v = 1``)."""
+    return abs(math.sin(omega * section_length / (2.0 * v)))
+
+
+def eq11_tail_envelope(omega: float, h: float, s: float, rho: float, v: float) -> float:
+    """Envelope over exit phases of the rear axle's |acceleration| after the section [m/s²].
+
+    Eq. 11 from rest on ``y = h cos Ωt``, ``Ω = 2πv/s``: ``δ_A = A (cos Ωt − cos ωt)``,
+    ``A = h Ω²/(ω² − Ω²)``; the free vibration after the section has amplitude
+    ``2|A| |sin(ωΛ/2v)|`` and the rear acceleration ``ρ ω²`` times that (Eq. 13, ``ρ = δ_B/δ_A``).
+    """
+    Om = 2.0 * math.pi * v / s
+    return 2.0 * rho * omega**2 * h * Om**2 / abs(omega**2 - Om**2)
+
+
+def envelope_section(bus: Bus, sets: dict, resonance: dict, settings: StudySettings) -> dict:
+    """Conclusion 2 on the envelope: Eq. 11's exit-phase factor, envelope and phase average."""
+    pv = paper_values()
+    speeds = np.asarray(resonance["fit"]["speeds"])
+    rho = bus.cg_to_front_axle / bus.cg_to_rear_axle
+    out = {}
+    for name in ("nominal", "fit"):
+        ps = sets[name]
+        w = paper_omega(ps["k"], bus.mass, bus.cg_to_front_axle, bus.cg_to_rear_axle)
+        lam = ps["s"] * ps["periods"]
+        env = [eq11_tail_envelope(w, ps["h"], ps["s"], rho, float(v)) for v in speeds]
+        factor = [eq11_exit_factor(w, lam, float(v)) for v in speeds]
+        raw = np.maximum(resonance[name]["models"]["paper"]["all_acc_front"], resonance[name]["models"]["paper"]["all_acc_rear"])
+        v_res = w * ps["s"] / (2 * math.pi)
+        at = {str(v): eq11_tail_envelope(w, ps["h"], ps["s"], rho, v) for v in pv["speeds"]["values"]}
+        out[name] = {
+            "omega": w, "v_resonance": v_res, "section_length": lam,
+            "envelope": env, "phase_average": [2 / math.pi * e for e in env], "exit_factor": factor,
+            "tail_estimate": [e * fa for e, fa in zip(env, factor)], "raw_worst": raw.tolist(),
+            # One exit-phase cycle in speed: ω Λ/v changes by 2π (the period of the jagged curve).
+            "exit_cycle_dv_at_10": 2 * math.pi * 10.0**2 / (w * lam),
+            "envelope_at_paper_speeds": at,
+            "envelope_rising_at_paper_speeds": bool(np.all(np.diff(list(at.values())) > 0)),
+        }
+    return {"speeds": speeds.tolist(), "rho": rho, "sets": out}
+
+
+# -- the central critique -------------------------------------------------------------------------------
+
+
+def critique_section(bus: Bus, sets: dict, comparison: dict, settings: StudySettings) -> dict:
+    """Eq. 16 put into Eq. 11 on the fitted set: residual force, true particular solution, δ ≈ 2h."""
+    pv = paper_values()
+    ps = sets["fit"]
+    b, c, m, k, h, s = bus.cg_to_front_axle, bus.cg_to_rear_axle, bus.mass, ps["k"], ps["h"], ps["s"]
+    L = b + c
+    w = paper_omega(k, m, b, c)
+    rows = []
+    for v in pv["speeds"]["values"]:
+        x = np.linspace(0.0, L, 4001)
+        r = paper_closed_form_condition("I", x, h=h, s=s, k=k, mass=m, b=b, c=c, v=v,
+                                        section_length=ps["s"] * ps["periods"], condition_iii_clock=ps["clock"])
+        spring = k * L * np.asarray(r.net_front)
+        residual = spring + m * (b * b + c * c) / L * np.asarray(r.acc_front)
+        Om = 2 * math.pi * v / s
+        A = h * Om**2 / (w**2 - Om**2)
+        t = x / v
+        delta_true = A * (np.cos(Om * t) - np.cos(w * t))
+        cmp = next(row for row in comparison["fit"]["rows"] if row["v"] == v and row["condition"] == "I")
+        rows.append({
+            "v": v, "Omega": Om, "max_residual_kN": float(np.abs(residual).max() / 1e3),
+            "max_spring_kN": float(np.abs(spring).max() / 1e3),
+            "particular_gain": w**2 / (w**2 - Om**2),
+            "closed_form_net_front_cm": float(100 * np.abs(r.net_front).max()),
+            "eq11_net_front_cm": float(100 * np.abs(delta_true).max()),
+            "ode_net_front_cm": cmp["paper"]["net_front_cm"],
+            "printed_net_front_cm": cmp["printed"]["net_front_cm"],
+        })
+    return {"set": "fit", "omega": w, "two_h_cm": 200 * h, "rows": rows}
+
+
+# -- cases: crossings over the plausible range -------------------------------------------------------
+
+
+def _roads(bus: Bus, sets: dict, fits: dict, settings: StudySettings) -> dict:
+    """Road variants: fitted, the other section length, s ± ``settings.s_perturbation``, nominal.
+
+    Each with the printed tables' RMS under the headline reading (reachable cells) and whether it is
+    plausible (RMS within ``settings.plausible_rms_factor`` of the fit's).
+    """
+    head = spec_by_key(fits, fits["headline"])
+    fit = sets["fit"]
+    reach = set(head["fit_reachable"]["cells"])
+    entries = [e for e in table_entries() if e.key in reach]
+    other_p = next(p for p in (2, 4) if p != fit["periods"])
+    d = settings.s_perturbation
+    variants = {
+        "fit": (fit["s"], fit["k"], fit["periods"], "fitted s, k and section length"),
+        f"fit P={other_p}": (fit["s"], fit["k"], other_p, f"fitted s, k; {other_p} waves"),
+        "fit s-": (fit["s"] * (1 - d), fit["k"], fit["periods"], "fitted k; s lowered"),
+        "fit s+": (fit["s"] * (1 + d), fit["k"], fit["periods"], "fitted k; s raised"),
+        "nominal": (sets["nominal"]["s"], sets["nominal"]["k"], sets["nominal"]["periods"], "what-if: s chosen to resonate at 8 m/s"),
+    }
+    out = {}
+    for key, (s, k, P, label) in variants.items():
+        spec = FitSpec("closed_form", head["spec"]["reading"], P, head["spec"]["clock"] or "absolute")
+        values = verify(spec, bus, settings.h, s, k, entries)
+        rms = float(np.sqrt(np.mean([((values[e.key] - e.value) / e.value) ** 2 for e in entries])))
+        out[key] = {"s": s, "k": k, "k_kN": k / 1e3, "periods": P, "label": label, "rms": rms,
+                    "plausible": bool(rms <= settings.plausible_rms_factor * head["fit_reachable"]["rms"])}
+    return out
+
+
+def _variants(bus: Bus, settings: StudySettings) -> list[tuple]:
+    """(label, model, bus, damping) of the model variants; damping ``None`` (undamped), a fixed pair
+    [N s/m], or a damping ratio applied per group (``("zeta", ζ)``)."""
+    alt = bus.replace(cg_to_front_axle=bus.cg_to_rear_axle, cg_to_rear_axle=bus.cg_to_front_axle)
+    fixed = dampers_of(bus, settings)
+    out = [("paper ODE (Eq. 11)", "paper", bus, None), ("halfcar, undamped", "halfcar", bus, None),
+           ("halfcar, damped", "halfcar_damped", bus, fixed)]
+    extra = [("halfcar, damped, equal ζ per group", "halfcar_damped", bus, ("zeta", settings.zeta))]
+    for z in settings.zeta_range:
+        d = damped(bus, z)
+        extra.append((f"halfcar, ζ = {z:g}", "halfcar_damped", bus, (d.c_front, d.c_rear)))
+    for f in settings.pitch_inertia_factors:
+        extra.append((f"halfcar, damped, pitch inertia x{f:g}", "halfcar_damped", bus.replace(pitch_inertia=bus.pitch_inertia * f), fixed))
+    da = damped(alt, settings.zeta)
+    extra += [("paper ODE, front wheel 1/3 from the CG", "paper", alt, None),
+              ("halfcar, damped, front wheel 1/3 from the CG", "halfcar_damped", alt, (da.c_front, da.c_rear))]
+    return out, extra
+
+
+def _crossing(model, bus, k_front, k_rear, road, v, damping, settings) -> dict:
+    b = bus_of(bus, k_front, k_rear)
+    if damping is None:
+        dampers = (0.0, 0.0)
+    elif damping[0] == "zeta":
+        d = damped(b, damping[1])
+        dampers = (d.c_front, d.c_rear)
+    else:
+        dampers = damping
+    res = simulate_model(model, b, road, v, dampers=dampers, tail=settings.tail, options=settings.options)
+    pk = simulated_peaks(res, road, windows=("II", "all"))
+    a = pk["all"]
+    return {"front": a["absacc_front"], "rear": a["absacc_rear"], "worst": max(a["absacc_front"], a["absacc_rear"]),
+            "worst_net_cm": max(a["net_front_cm"], a["net_rear_cm"]),
+            "II_worst": max(pk["II"]["absacc_front"], pk["II"]["absacc_rear"])}
+
+
+def cases_section(bus: Bus, sets: dict, fits: dict, settings: StudySettings, progress) -> dict:
+    """Crossings of the Table 6 groups at the paper's speeds for every road x model variant.
+
+    Long because it lays out the whole grid of cases (roads x variants x groups x speeds) in one
+    loop that reads top to bottom.
+    """
+    pv = paper_values()
+    roads = _roads(bus, sets, fits, settings)
+    base, extra = _variants(bus, settings)
+    v6 = pv["table6"]["v"]
+    speeds = list(pv["speeds"]["values"])
+    near6 = [round(v6 - settings.speed_perturbation, 6), round(v6 + settings.speed_perturbation, 6)]
+    plan = [(r, var) for r in roads for var in base] + [("fit", var) for var in extra]
+    cases = []
+    for road_key, (label, model, b, damping) in plan:
+        rd = roads[road_key]
+        road = RoadParameters(settings.h, rd["s"], rd["k"], rd["periods"])
+        progress(f"audit: {label} on road {road_key}")
+        groups = {}
+        vs = speeds + (near6 if road_key == "fit" else [])
+        for g in pv["table6"]["groups"]:
+            groups[g["group"]] = {str(v): _crossing(model, b, g["k_front"], g["k_rear"], road, v, damping, settings) for v in vs}
+        # Eq. 11's exit-phase cycles of each group at the Table 6 speed (an integer = leaves at rest).
+        cycles = {}
+        if model == "paper":
+            for g in pv["table6"]["groups"]:
+                w = paper_model_frequency(bus_of(b, g["k_front"], g["k_rear"]))
+                cycles[g["group"]] = w * rd["s"] * rd["periods"] / v6 / (2 * math.pi)
+        cases.append({"key": f"{road_key} | {label}", "road": road_key, "variant": label, "model": model,
+                      "b": b.cg_to_front_axle, "c": b.cg_to_rear_axle, "plausible": rd["plausible"],
+                      "reference": f"{road_key} | {label}" == REFERENCE, "speeds": vs, "groups": groups,
+                      "exit_cycles_table6": cycles})
+    return {"roads": roads, "cases": cases, "near_table6_speeds": near6}
+
+
+# -- claims -------------------------------------------------------------------------------------------
+
+
+def _trend(values: list[float], tol: float) -> str:
+    """``holds`` if no later value falls more than ``tol`` below an earlier one, ``fails`` if every
+    step falls, else ``depends``."""
+    v = np.asarray(values)
+    rising = all(v[j] >= v[i] * (1 - tol) for i in range(len(v)) for j in range(i + 1, len(v)))
+    return "holds" if rising else ("fails" if np.all(np.diff(v) < 0) else "depends")
+
+
+def _groups_outcome(J: dict, tol: float, want: str, best: bool) -> tuple[str, float]:
+    lo, hi = min(J, key=J.get), max(J, key=J.get)
+    spread = J[hi] / J[lo] - 1.0
+    if spread <= tol:
+        return "tie", spread
+    return ("holds" if (lo if best else hi) == want else "fails"), spread
+
+
+def _case_outcomes(case: dict, settings: StudySettings, pv: dict) -> dict:
+    """Outcome and numbers of every claim in one case."""
+    tol = settings.tolerance
+    speeds = [str(v) for v in pv["speeds"]["values"]]
+    med = case["groups"]["medium"]
+    ratios = [med[v]["rear"] / med[v]["front"] for v in speeds]
+    c1 = "holds" if min(ratios) > 1 else ("fails" if max(ratios) < 1 else "depends")
+    worst = [med[v]["worst"] for v in speeds]
+    nets = [med[v]["worst_net_cm"] for v in speeds]
+    damped_case = case["model"] == "halfcar_damped"
+    # Undamped whole-crossing peaks depend on the exit phase (jagged): C2 is judged on the
+    # envelope for Eq. 11 (its own rows) and on damped cases, not on raw undamped peaks.
+    c2 = _trend(worst, tol) if damped_case else None
+    spread_speed = max(max(worst) / min(worst), max(nets) / min(nets))
+    c2s = ("holds" if spread_speed <= settings.similar_factor else "fails") if damped_case else None
+    ii = [med[v]["II_worst"] for v in speeds]
+    res = "holds" if float(speeds[int(np.argmax(ii))]) == pv["resonance_claim"]["v"] else "fails"
+    out = {"c1": (c1, {"ratio_min": min(ratios), "ratio_max": max(ratios)}),
+           "c2": (c2, {"worst": worst}), "c2_similar": (c2s, {"max_over_min": spread_speed}),
+           "resonance": (res, {"largest_II_speed": float(speeds[int(np.argmax(ii))])})}
+    J6 = {g: d[str(pv["table6"]["v"])]["worst"] for g, d in case["groups"].items()}
+    o3, sp = _groups_outcome(J6, tol, "high", True)
+    o3l, _ = _groups_outcome(J6, tol, "low", False)
+    out["c3"] = (o3, {"J": J6, "spread": sp})
+    out["c3_low"] = (o3l, {"J": J6, "spread": sp})
+    return out
+
+
+def _envelope_cases(envelope: dict, cases: dict, pv: dict, settings: StudySettings) -> list[dict]:
+    """Eq. 11's envelope as C2 cases (one per road of the envelope section)."""
+    out = []
+    for name, e in envelope["sets"].items():
+        vals = list(e["envelope_at_paper_speeds"].values())
+        out.append({"key": f"{name} | Eq. 11 envelope", "road": name, "plausible": cases["roads"][name]["plausible"],
+                    "reference": False,
+                    "c2": (_trend(vals, settings.tolerance), {"worst": vals}),
+                    "c2_similar": ("holds" if max(vals) / min(vals) <= settings.similar_factor else "fails",
+                                   {"max_over_min": max(vals) / min(vals)})})
+    return out
+
+
+def claims_section(cases: dict, envelope: dict, loads: dict, bus: Bus, settings: StudySettings) -> dict:
+    """One row per quoted claim: every case's outcome and the verdict (:func:`claim_verdict`)."""
+    pv = paper_values()
+    per_case = []
+    for case in cases["cases"]:
+        oc = _case_outcomes(case, settings, pv)
+        per_case.append({"key": case["key"], "road": case["road"], "plausible": case["plausible"],
+                         "reference": case["reference"], **oc})
+        if case["road"] == "fit":
+            for v in cases["near_table6_speeds"]:
+                J = {g: d[str(v)]["worst"] for g, d in case["groups"].items()}
+                o, sp = _groups_outcome(J, settings.tolerance, "high", True)
+                ol, _ = _groups_outcome(J, settings.tolerance, "low", False)
+                per_case.append({"key": f"{case['key']} | {v:g} m/s", "road": "fit", "plausible": case["plausible"],
+                                 "reference": False, "c3": (o, {"J": J, "spread": sp}), "c3_low": (ol, {"J": J, "spread": sp})})
+    per_case += _envelope_cases(envelope, cases, pv, settings)
+    a_min, a_max = pv["fig2"]["a_min"], pv["fig2"]["a_max"]
+    takeoff = []
+    for label, (b, c) in (("paper's b, c", (bus.cg_to_front_axle, bus.cg_to_rear_axle)),
+                          ("front wheel 1/3 from the CG", (bus.cg_to_rear_axle, bus.cg_to_front_axle))):
+        lift = unloading_accelerations(bus.mass, b, c, bus.cg_height)
+        ok = not (a_min <= lift.front <= a_max or a_min <= lift.rear <= a_max)
+        takeoff.append({"key": f"statics | {label}", "road": "statics", "plausible": True, "reference": label == "paper's b, c",
+                        "takeoff": ("holds" if ok else "fails", {"front": lift.front, "rear": lift.rear})})
+    per_case += takeoff
+    claims = []
+    for cid, q in pv["claims"].items():
+        rows = [{"case": c["key"], "outcome": c[cid][0], "plausible": c["plausible"], "reference": c["reference"],
+                 "numbers": c[cid][1]} for c in per_case if cid in c and c[cid][0] is not None]
+        counts = {o: sum(1 for r in rows if r["plausible"] and r["outcome"] == o) for o in OUTCOMES}
+        ref = next((r for r in rows if r["reference"]), None)
+        claims.append({"id": cid, "quote": q["quote"], "where": q["where"], "verdict": claim_verdict(rows),
+                       "counts": counts, "n_plausible": sum(counts.values()), "reference": ref, "cases": rows})
+    return {"claims": claims, "verdicts": list(CLAIM_VERDICTS), "reference_case": REFERENCE}
+
+
+# -- geometry ---------------------------------------------------------------------------------------
+
+
+def geometry_section(bus: Bus, nlp: dict | None) -> dict:
+    """Static sags of the Table 6 springs against busopt's sag range; overhangs; the NLP's ratio."""
+    from busopt.optimize import OptimizeSettings
+
+    pv = paper_values()
+    g0 = 9.81
+    m_front, m_rear = bus.static_axle_masses()
+    sag_lo, sag_hi = OptimizeSettings().sag_bounds
+    groups = [{"group": g["group"], "sag_front": m_front * g0 / g["k_front"], "sag_rear": m_rear * g0 / g["k_rear"]}
+              for g in pv["table6"]["groups"]]
+    load_ratio = m_rear / m_front
+    runs = []
+    for r in (nlp or {}).get("runs", []):
+        if r["variant"] != "busopt limits":
+            continue
+        sag_active = any(a["name"].startswith("sag") for a in r["active"])
+        runs.append({"set": r["set"], "model": r["model"], "ratio": r["ratio"], "sag_active": sag_active,
+                     "ratio_over_load_ratio": r["ratio"] / load_ratio,
+                     "sag_front": m_front * g0 / r["k_front"], "sag_rear": m_rear * g0 / r["k_rear"]})
+    body = pv["bus"]["body_length"]
+    return {"groups": groups, "sag_bounds": [sag_lo, sag_hi], "load_ratio": load_ratio, "g": g0,
+            "sag_max": max(max(x["sag_front"], x["sag_rear"]) for x in groups),
+            "sag_min": min(min(x["sag_front"], x["sag_rear"]) for x in groups),
+            "wheelbase": bus.wheelbase, "body_length": body, "overhangs_total": body - bus.wheelbase,
+            "nlp_sag_runs": runs}
+
+
+def audit_sections(tables: dict, bus: Bus, settings: StudySettings, progress) -> dict:
+    """Every audit section, from the study's earlier tables (``sets``, ``fits``, ``resonance`` ...)."""
+    envelope = envelope_section(bus, tables["sets"], tables["resonance"], settings)
+    cases = cases_section(bus, tables["sets"], tables["fits"], settings, progress)
+    return {
+        "envelope": envelope,
+        "critique": critique_section(bus, tables["sets"], tables["comparison"], settings),
+        "cases": cases,
+        "claims": claims_section(cases, envelope, tables["loads"], bus, settings),
+        "geometry": geometry_section(bus, tables.get("nlp")),
+    }
