@@ -193,7 +193,7 @@ def plot_axle_loads(
     fig = Figure(figsize=(6.4, 4.2), layout="constrained")
     ax = fig.add_subplot()
     _draw_axle_loads(ax, a, loads, lift)
-    ax.set_title(f"Axle loads (m = {mass:g} kg, b = {b:g} m, c = {c:g} m, h = {h:g} m)")
+    ax.set_title(f"Axle loads (m = {mass:g} kg, b = {b:g} m, c = {c:g} m, h_cg = {h:g} m)")
     return save_figure(fig, path, dpi)
 
 

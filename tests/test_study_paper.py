@@ -251,7 +251,8 @@ def test_outputs_are_complete(fast_study):
     assert len(sources) >= 10 and all(src.startswith("data:image/png;base64,") for src in sources)
     assert html.startswith("<!DOCTYPE html>") and "http" not in re.sub(r'src="data:[^"]*"', "", html)
     md = (folder / "report.md").read_text()
-    for heading in ("§2", "Tables 3–5", "resonance claim", "Table 6", "Conclusions audit", "NLP layer", "Brute-force"):
+    for heading in ("Answers first", "§2", "Tables 3–5", "resonance claim", "Table 6", "Conclusions audit", "NLP layer",
+                    "Brute-force", "Audit details"):
         assert heading in md, heading
     assert messages and messages[-1].startswith("paper study done")
 
@@ -352,3 +353,85 @@ def test_full_study(tmp_path):
     assert head["spec"]["model"] == "closed_form"
     assert head["fit_reachable"]["rms"] < 0.1
     assert all((tmp_path / name).is_file() for name in tables["files"])
+
+
+# -- the audit: claims, verdict rules, Eq. 11 in closed form ---------------------------------------------
+
+
+def _case(outcome, plausible=True, reference=False):
+    return {"outcome": outcome, "plausible": plausible, "reference": reference}
+
+
+def test_claim_verdict_rules():
+    from busopt_studies.paper.audit import claim_verdict
+
+    assert claim_verdict([_case("holds", reference=True), _case("holds")]) == "robust holds"
+    # An implausible case does not count, either way.
+    assert claim_verdict([_case("holds", reference=True), _case("holds"), _case("fails", plausible=False)]) == "robust holds"
+    # One case cannot make a verdict robust.
+    assert claim_verdict([_case("holds", reference=True)]) == "holds"
+    # The reference holds and most cases do: holds; a minority: depends.
+    assert claim_verdict([_case("holds", reference=True), _case("holds"), _case("tie")]) == "holds"
+    assert claim_verdict([_case("holds", reference=True), _case("tie"), _case("fails")]) == "depends"
+    # A tie is not a hold; nothing holding or depending is a failure.
+    assert claim_verdict([_case("tie", reference=True), _case("tie")]) == "fails"
+    assert claim_verdict([_case("fails", reference=True), _case("holds")]) == "depends"
+    assert claim_verdict([_case("fails"), _case("fails")]) == "fails"
+    assert claim_verdict([_case(None), _case("holds", plausible=False)]) == "untestable"
+
+
+@pytest.mark.parametrize("v", [5.0, 7.0, 9.5])
+def test_eq11_tail_is_envelope_times_exit_factor(v):
+    # Independent of the study's crossings: Eq. 11 from rest solved by hand (delta = A (cos Wt - cos wt))
+    # against CVODES; after the section the rear peak is rho w^2 2|A| |sin(w Lambda / 2v)|.
+    from busopt_studies.paper.audit import eq11_exit_factor, eq11_tail_envelope
+    from busopt_studies.paper.closed_form import paper_omega
+    from busopt_studies.paper.models import simulated_peaks
+
+    road = RoadParameters(H, 17.9, 290_000.0, 4)
+    bus = BUS.replace(k_front=road.k, k_rear=road.k)
+    res = simulate(bus, road.route(), v, model="paper", tail=40.0, options=SolverOptions(reltol=1e-11, abstol=1e-13))
+    tail = simulated_peaks(res, road, windows=("tail",))["tail"]["absacc_rear"]
+    w = paper_omega(road.k, BUS.mass, 6.0, 3.0)
+    expected = eq11_tail_envelope(w, H, road.s, 2.0, v) * eq11_exit_factor(w, road.section_length, v)
+    assert tail == pytest.approx(expected, rel=1e-5)
+
+
+def test_claims_table_follows_the_robustness_rules(fast_study):
+    from busopt_studies.paper.audit import CLAIM_VERDICTS, OUTCOMES, claim_verdict
+
+    folder, tables, _ = fast_study
+    claims = tables["audit"]["claims"]["claims"]
+    assert [c["id"] for c in claims] == list(paper_values()["claims"])
+    for c in claims:
+        assert c["verdict"] in CLAIM_VERDICTS
+        assert c["verdict"] == claim_verdict(c["cases"]), c["id"]
+        plausible = [r for r in c["cases"] if r["plausible"]]
+        assert all(r["outcome"] in OUTCOMES for r in c["cases"])
+        assert c["n_plausible"] == len(plausible) == sum(c["counts"].values())
+        if c["verdict"] == "robust holds":
+            assert len(plausible) >= 2 and all(r["outcome"] == "holds" for r in plausible), c["id"]
+        if c["verdict"] == "holds":
+            assert c["reference"]["outcome"] == "holds"
+    # Conclusion 3 is judged across section lengths, speeds near 6 m/s and equal damping ratios.
+    c3 = next(c for c in claims if c["id"] == "c3")
+    keys = " ".join(r["case"] for r in c3["cases"])
+    assert "equal ζ" in keys and "5.75 m/s" in keys and "P=" in keys and "1/3 from the CG" in keys
+    md = (folder / "report.md").read_text()
+    answers = md.index("# Answers first")
+    assert answers < md.index("# Findings") and answers < md.index("# §2")
+    table = md[answers:md.index("# Findings")]
+    for c in claims:
+        assert f"**{c['verdict']}**" in table and c["quote"] in table
+
+
+def test_eq16_does_not_solve_eq11(fast_study):
+    # The residual of Eq. 16 in Eq. 11 is of the order of the spring force, and the true solution of
+    # Eq. 11 (closed form, written in the study) equals CVODES: delta_A follows the road at low speed.
+    _, tables, _ = fast_study
+    rows = tables["audit"]["critique"]["rows"]
+    for r in rows:
+        assert r["max_residual_kN"] > 0.1 * r["max_spring_kN"]
+        assert r["eq11_net_front_cm"] == pytest.approx(r["ode_net_front_cm"], rel=1e-4)
+        assert r["closed_form_net_front_cm"] == pytest.approx(tables["audit"]["critique"]["two_h_cm"], rel=0.1)
+    assert rows[0]["eq11_net_front_cm"] < 0.2 * rows[0]["closed_form_net_front_cm"]

@@ -149,6 +149,58 @@ def critique_section(bus: Bus, sets: dict, comparison: dict, settings: StudySett
     return {"set": "fit", "omega": w, "two_h_cm": 200 * h, "rows": rows}
 
 
+def derivation_section(bus: Bus, sets: dict) -> dict:
+    """Eq. 11 derived from the paper's own Eqs. 8–10 and 13: the forcing it should have.
+
+    With ``δ_B = (b/c) δ_A`` (Eq. 10), ``u_B = δ_B + y_B`` (Eq. 13) and ``u_G = (c u_A + b u_B)/L``
+    (Eq. 8), Eq. 9 gives ``m (b² + c²)/L δ̈_A + k L δ_A = −m c (c ÿ_A + b ÿ_B)/L``; the printed
+    Eq. 11 has ``−m (b² + c²)/L ÿ_A``. Same ω, different forcing: in condition I (``ÿ_B = 0``) the
+    printed forcing is ``(b² + c²)/c²`` times the consistent one; in condition II, with
+    ``ÿ_B(t) = ÿ_A(t − L/v)``, the ratio of amplitudes is ``(b² + c²)/(c |c + b e^{−iκL}|)``,
+    ``κ = 2π/s``: independent of speed.
+    """
+    b, c = bus.cg_to_front_axle, bus.cg_to_rear_axle
+    L = b + c
+    out = {"ratio_condition_I": (b * b + c * c) / (c * c), "sets": {}}
+    for name in ("nominal", "fit"):
+        kl = 2 * math.pi * L / sets[name]["s"]
+        mod = abs(c + b * complex(math.cos(kl), -math.sin(kl)))
+        out["sets"][name] = {"kappa_L": kl, "ratio_condition_II": (b * b + c * c) / (c * mod)}
+    return out
+
+
+def seats_section(bus: Bus, sets: dict, settings: StudySettings) -> dict:
+    """ISO 2631-1 a_w, VDV and MTVV at the body's ends and axles, damped halfcar on the fitted road.
+
+    Seats at the front end, the front axle, mid-wheelbase, the rear axle and the rear end [m behind
+    the front axle]; the whole crossing with the study's tail. Returns the rows and, per metric, whether
+    the rearmost seat is worse than the foremost at every one of the paper's speeds.
+    """
+    from busopt.comfort import comfort_metrics
+    from busopt.simulate import simulate
+
+    pv = paper_values()
+    road = road_of(sets["fit"])
+    c_front, c_rear = dampers_of(bus, settings)
+    b = bus_of(bus, bus.k_front, bus.k_rear).replace(c_front=c_front, c_rear=c_rear)
+    xs = (-bus.front_overhang, 0.0, bus.wheelbase / 2, bus.wheelbase, bus.wheelbase + bus.rear_overhang)
+    rows = []
+    for v in pv["speeds"]["values"]:
+        res = simulate(b, road.route(), v, seats=xs, model="halfcar", tail=settings.tail, options=settings.options,
+                       comfort=True)
+        for x in xs:
+            m = comfort_metrics(res, x)
+            rows.append({"v": v, "x_seat": x, "a_w": m["weighted_rms"], "vdv": m["vdv"], "mtvv": m["mtvv"],
+                         "peak_weighted": m["peak_weighted_acceleration"]})
+    rear_worse = {}
+    for key in ("a_w", "vdv", "mtvv"):
+        flags = [next(r[key] for r in rows if r["v"] == v and r["x_seat"] == xs[-1])
+                 > next(r[key] for r in rows if r["v"] == v and r["x_seat"] == xs[0]) for v in pv["speeds"]["values"]]
+        rear_worse[key] = "holds" if all(flags) else ("fails" if not any(flags) else "depends")
+    return {"seats": list(xs), "rows": rows, "rear_worse": rear_worse,
+            "units": {"x_seat": "m", "a_w": "m/s^2", "vdv": "m/s^1.75", "mtvv": "m/s^2", "peak_weighted": "m/s^2"}}
+
+
 # -- cases: crossings over the plausible range -------------------------------------------------------
 
 
@@ -312,7 +364,8 @@ def _envelope_cases(envelope: dict, cases: dict, pv: dict, settings: StudySettin
     return out
 
 
-def claims_section(cases: dict, envelope: dict, loads: dict, bus: Bus, settings: StudySettings) -> dict:
+def claims_section(cases: dict, envelope: dict, loads: dict, bus: Bus, settings: StudySettings,
+                   seats: dict | None = None) -> dict:
     """One row per quoted claim: every case's outcome and the verdict (:func:`claim_verdict`)."""
     pv = paper_values()
     per_case = []
@@ -337,14 +390,26 @@ def claims_section(cases: dict, envelope: dict, loads: dict, bus: Bus, settings:
         takeoff.append({"key": f"statics | {label}", "road": "statics", "plausible": True, "reference": label == "paper's b, c",
                         "takeoff": ("holds" if ok else "fails", {"front": lift.front, "rear": lift.rear})})
     per_case += takeoff
+    # Conclusion 1 where passengers sit: the rearmost against the foremost seat, ISO metrics.
+    for key, outcome in ((seats or {}).get("rear_worse") or {}).items():
+        per_case.append({"key": f"fit | halfcar, damped | seats, ISO {key}", "road": "fit", "plausible": True,
+                         "reference": False, "c1": (outcome, {"metric": key})})
     claims = []
     for cid, q in pv["claims"].items():
         rows = [{"case": c["key"], "outcome": c[cid][0], "plausible": c["plausible"], "reference": c["reference"],
                  "numbers": c[cid][1]} for c in per_case if cid in c and c[cid][0] is not None]
         counts = {o: sum(1 for r in rows if r["plausible"] and r["outcome"] == o) for o in OUTCOMES}
         ref = next((r for r in rows if r["reference"]), None)
+        n = sum(counts.values())
+        share = counts["holds"] / n if n else None
+        spread = ref["numbers"].get("spread") if ref else None
+        # Fragile: the share of holding cases near the majority the rule asks for, or the reference's
+        # group spread within a factor of two of the tolerance (a finer grid or a quarter m/s flips it).
+        fragile = bool((share is not None and 0 < share < 1 and abs(share - 2 / 3) <= 0.15)
+                       or (spread is not None and settings.tolerance / 2 <= spread <= 2 * settings.tolerance))
         claims.append({"id": cid, "quote": q["quote"], "where": q["where"], "verdict": claim_verdict(rows),
-                       "counts": counts, "n_plausible": sum(counts.values()), "reference": ref, "cases": rows})
+                       "counts": counts, "n_plausible": n, "share_holding": share, "fragile": fragile,
+                       "reference": ref, "cases": rows})
     return {"claims": claims, "verdicts": list(CLAIM_VERDICTS), "reference_case": REFERENCE}
 
 
@@ -382,10 +447,14 @@ def audit_sections(tables: dict, bus: Bus, settings: StudySettings, progress) ->
     """Every audit section, from the study's earlier tables (``sets``, ``fits``, ``resonance`` ...)."""
     envelope = envelope_section(bus, tables["sets"], tables["resonance"], settings)
     cases = cases_section(bus, tables["sets"], tables["fits"], settings, progress)
+    progress("audit: ISO metrics per seat")
+    seats = seats_section(bus, tables["sets"], settings)
     return {
         "envelope": envelope,
         "critique": critique_section(bus, tables["sets"], tables["comparison"], settings),
+        "derivation": derivation_section(bus, tables["sets"]),
+        "seats": seats,
         "cases": cases,
-        "claims": claims_section(cases, envelope, tables["loads"], bus, settings),
+        "claims": claims_section(cases, envelope, tables["loads"], bus, settings, seats),
         "geometry": geometry_section(bus, tables.get("nlp")),
     }

@@ -88,13 +88,14 @@ def fig_fit_landscape(tables: dict, path: Path, dpi: int = DPI["full"]) -> Path:
     fig = Figure(figsize=(13, 5.2))
     axes = fig.subplots(1, 2, squeeze=False)[0]
     nominal = tables["sets"]["nominal"]
-    for ax, key in zip(axes, keys):
+    # One colour range for both panels, in per cent, so that their residuals compare by colour.
+    grids = [100 * np.asarray(spec_by_key(fits, key)["grid"]["rms_reachable"]) for key in keys]
+    norm = LogNorm(vmin=max(min(g.min() for g in grids), 0.1), vmax=max(g.max() for g in grids))
+    for ax, key, rms in zip(axes, keys, grids):
         d = spec_by_key(fits, key)
         s, k = np.asarray(d["grid"]["s"]), np.asarray(d["grid"]["k"])
-        rms = np.asarray(d["grid"]["rms_reachable"])
-        mesh = ax.pcolormesh(s, k / 1e3, rms.T, shading="nearest", norm=LogNorm(vmin=max(rms.min(), 1e-3), vmax=rms.max()),
-                             cmap="viridis")
-        fig.colorbar(mesh, ax=ax, label="RMS relative residual (reachable cells)")
+        mesh = ax.pcolormesh(s, k / 1e3, rms.T, shading="nearest", norm=norm, cmap="viridis")
+        fig.colorbar(mesh, ax=ax, label="RMS relative residual [%] (reachable cells)")
         f = d["fit_reachable"]
         ax.plot(f["s"], f["k"] / 1e3, "r*", ms=14, label=f"IPOPT: s = {f['s']:.2f} m, k = {f['k'] / 1e3:.0f} kN/m")
         ax.plot(nominal["s"], nominal["k"] / 1e3, "wo", mec="k", ms=8, label="nominal set")
@@ -234,14 +235,15 @@ def fig_design(tables: dict, set_name: str, path: Path, dpi: int = DPI["full"]) 
     for ax, (model, d) in zip(axes, design.items()):
         k = np.asarray(d["k"]) / 1e3
         J = np.asarray(d["J_all_speeds"])
-        mesh = ax.pcolormesh(k, k, J.T, shading="nearest", cmap="magma_r")
+        # A log colour scale: the grid spans an order of magnitude or more and the groups differ by per cent.
+        mesh = ax.pcolormesh(k, k, J.T, shading="nearest", cmap="magma_r", norm=LogNorm(vmin=J.min(), vmax=J.max()))
         fig.colorbar(mesh, ax=ax, label="worst peak |a| over the four speeds [m/s²]")
         for g in t6:
             ax.plot(g["k_front"] / 1e3, g["k_rear"] / 1e3, "o", color=GROUP_COLORS[g["group"]], mec="w", ms=9,
                     label=f"Table 6 {g['group']}")
         o = d["optimum_all_speeds"]
         ax.plot(o["k_front"] / 1e3, o["k_rear"] / 1e3, "c*", ms=15, mec="k", label="grid optimum")
-        ax.plot(k, k, "w--", lw=0.8)
+        ax.plot(k, k, "w--", lw=0.8, label="k_rear = k_front (ratio 1)")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("k_front [kN/m]")
@@ -299,6 +301,35 @@ def fig_crossings(tables: dict, bus: Bus, set_name: str, path: Path, dpi: int = 
     return _save(fig, path, dpi)
 
 
+def fig_envelope(tables: dict, path: Path, dpi: int = DPI["full"]) -> Path:
+    """Conclusion 2: the undamped whole-crossing peak (jagged), Eq. 11's envelope over exit phases and
+    its phase average, and the damped halfcar, per parameter set."""
+    env = tables["audit"]["envelope"]
+    names = list(env["sets"])
+    fig = Figure(figsize=(12, 4.2))
+    axes = fig.subplots(1, len(names), squeeze=False)[0]
+    speeds = env["speeds"]
+    for ax, name in zip(axes, names):
+        e = env["sets"][name]
+        cur = tables["resonance"][name]["models"]["halfcar_damped"]
+        ax.plot(speeds, e["raw_worst"], color=COLORS["paper"], lw=1.0, marker=".", label="Eq. 11 by CVODES, whole crossing (jagged)")
+        ax.plot(speeds, e["envelope"], color="k", lw=1.6, label="Eq. 11 envelope over exit phases")
+        ax.plot(speeds, e["phase_average"], color="k", lw=1.2, ls="--", label="Eq. 11 phase average (2/π)")
+        ax.plot(speeds, e["tail_estimate"], color="tab:gray", lw=0.8, ls=":", label="envelope x exit factor |sin(ωΛ/2v)|")
+        ax.plot(speeds, np.maximum(cur["all_acc_front"], cur["all_acc_rear"]), color=COLORS["halfcar_damped"], lw=1.6,
+                label=MODEL_LABELS["halfcar_damped"])
+        ax.axvline(e["v_resonance"], color=COLORS["paper"], ls="--", lw=0.8)
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3, which="both")
+        ax.set_xlim(speeds[0], speeds[-1])
+        ax.set_xlabel("speed v [m/s]")
+        ax.set_ylabel("max(front, rear) peak |a| [m/s²]")
+        ax.set_title(f"{SET_LABELS[name]}{' (what-if)' if name == 'nominal' else ''}", fontsize="medium")
+    axes[0].legend(fontsize="x-small")
+    fig.suptitle("Conclusion 2 judged on the envelope: the zig-zag is the exit phase of an undamped vibration")
+    return _save(fig, path, dpi, top=0.86, bottom=0.12)
+
+
 def draw_figures(tables: dict, crossings: dict, bus: Bus, folder: Path) -> dict:
     """Write every figure into ``folder``; returns ``{figure id: file name}``."""
     dpi = DPI["fast" if tables["settings"]["fast"] else "full"]
@@ -315,6 +346,7 @@ def draw_figures(tables: dict, crossings: dict, bus: Bus, folder: Path) -> dict:
     for name in tables["groups"]:
         out[f"groups_{name}"] = fig_groups(tables, crossings, name, folder / f"fig_groups_{name}.png", dpi).name
     out["conclusions"] = fig_conclusions(tables, folder / "fig_conclusions.png", dpi).name
+    out["envelope"] = fig_envelope(tables, folder / "fig_envelope.png", dpi).name
     for name in tables["design"]:
         out[f"design_{name}"] = fig_design(tables, name, folder / f"fig_design_{name}.png", dpi).name
     return out

@@ -7,6 +7,7 @@ computed here beyond choosing, formatting and unit conversions stored in the tab
 
 from __future__ import annotations
 
+from .audit_report import answers_first, audit_details
 from .compute import SIM_MODELS, spec_by_key
 from .document import Document
 from .models import CONDITIONS, MODEL_LABELS
@@ -19,7 +20,7 @@ QUANTITY_LABELS = {
     "acc_front": "front acceleration [m/s²]",
     "acc_rear": "rear acceleration [m/s²]",
 }
-SET_LABELS = {"nominal": "nominal set", "fit": "fitted set", "fit_ode": "ODE-fitted set"}
+SET_LABELS = {"nominal": "nominal set (what-if)", "fit": "fitted set", "fit_ode": "ODE-fitted set"}
 COLUMN_WORDS = {"net_front_cm": "front displacement", "net_rear_cm": "rear displacement",
                 "acc_front": "front acceleration", "acc_rear": "rear acceleration"}
 
@@ -66,8 +67,10 @@ def build_report(tables: dict) -> Document:
         "(`studies/paper/paper_values.json`, with table and row). CSV files hold every table, PNG files every figure."
     )
 
+    answers_first(doc, tables)
+
     # -- summary --------------------------------------------------------------------------------------
-    doc.heading(1, "Findings")
+    doc.heading(1, "Findings of the reproduction (method details)")
     concl = tables["conclusions"]
     res = tables["resonance"]
     n_excl = head["n_excluded"]
@@ -96,6 +99,7 @@ def build_report(tables: dict) -> Document:
     _section_resonance(doc, tables)
     _section_groups(doc, tables)
     _section_conclusions(doc, tables)
+    audit_details(doc, tables)
     _section_choices(doc, tables)
     _section_files(doc, tables)
     return doc
@@ -138,7 +142,7 @@ def _resonance_summary(tables: dict) -> str:
         f"**Resonance at {g(claim['v'])} m/s.** Eq. 11 resonates where the road frequency 2πv/s meets ω: at "
         f"{f(nom['paper']['implied_resonance_speeds'][0], 2)} m/s on the nominal set (its s was chosen for that), but at "
         f"{f(fit['paper']['implied_resonance_speeds'][0], 2)} m/s with the parameters that reproduce Tables 3 and 5. "
-        f"The printed closed forms cannot resonate at all (their condition II peaks do not depend on speed). In condition II "
+        f"The printed closed forms cannot resonate at all (their condition II displacement and net-acceleration peaks do not depend on speed; the absolute acceleration rises only with the road's own Ω²h). In condition II "
         f"the largest of the paper's four speeds is {g(fit['paper']['largest_paper_speed_II'])} m/s for the ODE and "
         f"{g(fit['halfcar_damped']['largest_paper_speed_II'])} m/s for the damped halfcar on the fitted set: "
         f"{g(claim['v'])} m/s is not special."
@@ -163,7 +167,8 @@ def _c_summary(tables: dict, c: str) -> str:
                 f"{g(h['v_ratio_max'])} m/s; the front is worse at {_bands_text(h['front_worse_bands'])} m/s).")
     if c == "c2":
         p, h = d["paper"], d["halfcar_damped"]
-        return (f"**{C_TITLES[c]}**: {p['verdict']} in the paper's model ({_gain_text(p)}); {h['verdict']} in the damped "
+        return (f"**{C_TITLES[c]}**: on the raw (jagged, exit-phase dependent) undamped peak {p['verdict']} in the "
+                f"paper's model ({_gain_text(p)}); {h['verdict']} in the damped "
                 f"halfcar ({_gain_text(h)}; peaks stay under {f(tables['conclusions']['threshold'], 1)} m/s² up to "
                 f"{_limit_text(h['comfort_limit_speed'])}).")
     p, h = d["paper"], d["halfcar_damped"]
@@ -212,9 +217,10 @@ def _section_loads(doc: Document, tables: dict) -> None:
         f"Eq. 5 with m = {g(geo['mass'])} kg, b = {g(geo['b'])} m, c = {g(geo['c'])} m and CG height {g(geo['cg_height'])} m. "
         f"The front axle would lift off at a = {f(L['takeoff']['front'])} m/s² and the rear one at "
         f"a = {f(L['takeoff']['rear'])} m/s², both outside Fig. 2's range {g(L['range']['a_min'])} to "
-        f"{g(L['range']['a_max'])} m/s²: the paper's \"critical take-off\" cannot happen on a level road. Both axles carry "
-        f"the same load at a = {f(L['equal_load_acceleration'])} m/s², which is the paper's remark that the rear carries "
-        "more for any acceleration above the braking limit. This is a static load table: it says nothing about which seats "
+        f"{g(L['range']['a_max'])} m/s²: as the paper itself says, its \"critical take-off\" is hard to reach on a level road (here: not at all within that range). Both axles carry "
+        f"the same load at a = {f(L['equal_load_acceleration'])} m/s² (a = (c − b) g/(2 h_cg), here exactly −g), "
+        f"not at the paper's braking limit {g(L['range']['a_min'])} m/s²; the rear carries more for any acceleration above it. "
+        "This is a static load table: it says nothing about which seats "
         "are bumpier (the paper's \"isolation method\" inference), which is a dynamic question (Conclusion 1 below)."
     )
     doc.table(
@@ -241,7 +247,7 @@ def _section_fit(doc: Document, tables: dict) -> None:
         "acceleration unchanged.",
         "**Net acceleration** is not defined by the paper. Two readings are computed everywhere: `net` = d²δ/dt², the "
         "second derivative of the net displacement, and `absolute` = d²u/dt², the vertical acceleration of the body "
-        "above the axle (what a passenger feels). The fit decides which one the tables print: "
+        "above the axle (what a passenger feels). Both are fitted; their RMS residuals are too close for the fit to establish which one the tables print: "
         + ", ".join(f"{d['model'].replace('_', ' ')} with {d['reading']} acceleration: RMS {pct(d['rms'])}"
                     for d in fits["readings"].values())
         + f". The report uses the `{fits['reading']}` reading for every comparison with the printed tables, and the "
@@ -423,7 +429,7 @@ def _section_resonance(doc: Document, tables: dict) -> None:
         f"{g(res['nominal']['models']['paper']['largest_paper_speed_II'])} m/s of the four (its net displacement peaks at "
         f"{g(res['nominal']['models']['paper']['argmax_II_net'])} m/s in the sweep). With the fitted set Eq. 11 would resonate at {f(fit['paper']['implied_resonance_speeds'][0], 2)} m/s "
         f"and the halfcar's modes at {', '.join(f(v, 2) for v in fit['halfcar']['implied_resonance_speeds'])} m/s; the "
-        "printed closed forms have no resonance (condition II peaks independent of speed), so Table 4's speed pattern and "
+        "printed closed forms have no resonance (condition II displacement and net-acceleration peaks independent of speed), so Table 4's speed pattern and "
         "its rear/front ratios below b/c cannot come from the equations the paper prints."
     )
     doc.figure(tables["figures"]["resonance"], "Peak acceleration against speed, every model and parameter set")
@@ -500,9 +506,12 @@ def _section_conclusions(doc: Document, tables: dict) -> None:
               rows, f"Peak against speed; 'holds' = no faster speed lowers the peak by more than {pct(tables['settings']['tolerance'], 0)}")
     n = concl["c2_counts"]
     doc.para(
-        f"Undamped, the conclusion fails in {n['undamped_fails']} of {n['undamped_cases']} cases (a resonance raises the "
-        f"peak at one speed and it falls again above); with damping it fails in {n['damped_fails']} of "
-        f"{n['damped_cases']}. "
+        f"On the raw whole-crossing peak, undamped, the conclusion 'fails' in {n['undamped_fails']} of "
+        f"{n['undamped_cases']} cases; with damping in {n['damped_fails']} of {n['damped_cases']}. The undamped "
+        "'fails' are not comfort gains: the raw undamped peak zig-zags with the phase at which the bus leaves the "
+        "section (a spike where it leaves at full swing, a dip where it leaves at rest; Audit details, Conclusion 2 on "
+        "the envelope), and the 'largest gain' column compares such a spike with such a dip. The claims table judges "
+        "Conclusion 2 on Eq. 11's envelope and on the damped halfcar instead. "
         "The comfort-limited speed is the top of the band of swept speeds, starting at the slowest, in which the peak stays "
         "under the paper's threshold (a sampled estimate; busopt's speed-limit layer locates it by root finding)."
     )
@@ -634,6 +643,8 @@ def _section_choices(doc: Document, tables: dict) -> None:
         "vibration there never decays, so the tail length is part of the scenario.",
         "The §3 text values of the paper (single cases of Figs. 5–7, speed not stated) are listed in the data file but not "
         "fitted.",
+        "The paper's \"maximum net displacement difference\" is read as the peak |δ|; it may mean peak-to-peak, which "
+        "would change the road amplitude h the tables imply.",
     ])
 
 

@@ -1,0 +1,281 @@
+"""The answers-first part of the paper study's report and the audit's detail sections.
+
+Every number is formatted from ``tables["audit"]`` (computed in the same run by
+:mod:`busopt_studies.paper.audit`); nothing is computed here.
+"""
+
+from __future__ import annotations
+
+from .document import Document
+
+__all__ = ["answers_first", "audit_details"]
+
+CLAIM_TITLES = {
+    "c1": "Conclusion 1: rear seats are bumpier",
+    "c2": "Conclusion 2: faster is worse",
+    "c2_similar": "Conclusion 2: similar peaks at every speed",
+    "resonance": "Resonance at 8 m/s in condition II",
+    "c3": "Conclusion 3: a stiffer rear spring is better",
+    "c3_low": "Conclusion 3: the low ratio is worst",
+    "takeoff": "§2: take-off is hard to reach",
+}
+CLAIM_FIGURES = {"c1": "conclusions", "c2": "envelope", "c2_similar": "envelope", "resonance": "resonance",
+                 "c3": "groups_fit", "c3_low": "groups_fit", "takeoff": "axle_loads"}
+
+
+def _f(x, d: int = 2) -> str:
+    return "–" if x is None else f"{x:.{d}f}"
+
+
+def _pct(x, d: int = 1) -> str:
+    return f"{100 * x:.{d}f} %"
+
+
+def _claim(tables: dict, cid: str) -> dict:
+    return next(c for c in tables["audit"]["claims"]["claims"] if c["id"] == cid)
+
+
+def _count_text(c: dict) -> str:
+    n = c["counts"]
+    return (f"holds in {n['holds']} of {c['n_plausible']} plausible cases ({n['depends']} depend on speed, {n['tie']} ties, "
+            f"{n['fails']} fail)")
+
+
+def _key_number(tables: dict, c: dict) -> str:
+    """The number that decides a claim, from the audit's stored values."""
+    a = tables["audit"]
+    ref = c["reference"]["numbers"] if c["reference"] else {}
+    env = a["envelope"]["sets"]["fit"]
+    if c["id"] == "c1":
+        return f"rear/front peak ratio {_f(ref['ratio_min'])}–{_f(ref['ratio_max'])} (damped halfcar, fitted set)"
+    if c["id"] == "c2":
+        return ("Eq. 11 envelope " + " / ".join(_f(v) for v in env["envelope_at_paper_speeds"].values())
+                + f" m/s² at the paper's speeds, rising up to its resonance at {_f(env['v_resonance'], 1)} m/s")
+    if c["id"] == "c2_similar":
+        return f"largest/smallest peak over the four speeds {_f(ref['max_over_min'])} (damped halfcar)"
+    if c["id"] == "resonance":
+        return (f"Eq. 11 resonates at {_f(env['v_resonance'], 1)} m/s on the fitted set; largest condition II peak at "
+                f"{ref['largest_II_speed']:g} m/s (damped halfcar)")
+    if c["id"] in ("c3", "c3_low"):
+        J = ref["J"]
+        return (f"low / medium / high {_f(J['low'], 3)} / {_f(J['medium'], 3)} / {_f(J['high'], 3)} m/s², spread "
+                f"{_pct(ref['spread'])} against the {_pct(tables['settings']['tolerance'], 0)} tolerance")
+    return f"lift-off at {_f(ref['front'])} (front) and {_f(ref['rear'])} m/s² (rear)"
+
+
+def _sentence(tables: dict, cid: str) -> str:
+    """One plain sentence per conclusion."""
+    c = _claim(tables, cid)
+    v = c["verdict"]
+    env = tables["audit"]["envelope"]["sets"]["fit"]
+    words = {
+        "c1": {"robust holds": "The rear is bumpier in every case tried.",
+               "fails": "The front is bumpier in every case tried.",
+               }.get(v, "Whether the rear is bumpier depends on speed and on the model: it is built into the paper's "
+                        "one-degree model, but with pitch inertia and dampers the front is worse at some speeds."),
+        "c2": ("Below the bus's resonance, driving faster does make the ride worse; the zig-zag of the undamped "
+               f"curves is the phase at which the bus leaves the waves, not a comfort gain (resonance at "
+               f"{_f(env['v_resonance'], 1)} m/s on the fitted set)."
+               if v in ("robust holds", "holds") else f"Faster is not always worse ({v})."),
+        "c2_similar": ("The peaks are not similar across speeds: they grow several-fold from 4 to 10 m/s."
+                       if v == "fails" else f"Similar peaks at every speed: {v}."),
+        "resonance": ("On the parameters that reproduce the printed tables nothing resonates at 8 m/s; only a road "
+                      "chosen for it (the nominal what-if) does." if v == "fails" else f"Resonance at 8 m/s: {v}."),
+        "c3": ("Which spring ratio is best depends on speed, damping and the unknowns: the groups differ by a few per "
+               "cent, and the undamped verdicts turn on exact cancellations." if v == "depends"
+               else f"A stiffer rear spring is better: {v}."),
+        "c3_low": ("That the low ratio is worst depends on the case as much as the high ratio being best does."
+                   if v == "depends" else f"The low ratio is worst: {v}."),
+        "takeoff": "As the paper says, no wheel lifts off within its range of accelerations.",
+    }
+    return words[cid]
+
+
+def answers_first(doc: Document, tables: dict) -> None:
+    """The claims table and one plain sentence per conclusion, before any method."""
+    a = tables["audit"]["claims"]
+    doc.heading(1, "Answers first")
+    doc.para(
+        "Each claim of the paper, quoted, with a verdict over the plausible range of what the paper does not state "
+        "(road wavelength and section length within the fit's reach of the printed tables, damping ratio, pitch inertia, "
+        "equal damping per spring group, speeds near 6 m/s, and both readings of the paper's geometry). Verdicts: "
+        "**robust holds** (every plausible case), **holds** (the reference case, the damped halfcar on the fitted set, "
+        "and most cases), **depends**, **fails** (no case), **untestable**. Every verdict is counted from the case table "
+        "further below, computed in this run."
+    )
+    rows = []
+    for c in a["claims"]:
+        fig = tables["figures"].get(CLAIM_FIGURES[c["id"]], "")
+        rows.append([f"{CLAIM_TITLES[c['id']]}: “{c['quote']}” ({c['where']})",
+                     f"**{c['verdict']}**" + (" (fragile)" if c["fragile"] else ""),
+                     _key_number(tables, c) + "; " + _count_text(c), f"`{fig}`"])
+    doc.table(["claim (quoted)", "verdict", "key number", "figure"], rows, "The paper's claims (tables.json: audit.claims)")
+    doc.bullets([f"**{CLAIM_TITLES[c['id']]}.** {_sentence(tables, c['id'])}" for c in a["claims"]])
+    fragile = [CLAIM_TITLES[c["id"]] for c in a["claims"] if c["fragile"]]
+    st = tables["settings"]
+    doc.para(
+        "**Fragile verdicts** (the share of holding cases near the two-thirds the rule asks for, or the reference's "
+        "spread between the groups within a factor of two of the tolerance): " + ("; ".join(fragile) or "none") + ". "
+        f"{'This fast run fits only ' if st['fast'] else 'This run fits '}"
+        + ", ".join(str(p) for p in sorted(set(st["periods"]))) + " wave(s) for the closed forms"
+        + (" (the full run also fits the others): its fitted s, k and section length can differ from the full run's, "
+           "which is why every verdict is counted over both section lengths and s either side rather than read on "
+           "the fitted road alone." if st["fast"] else "; the fast run fits fewer, and its verdicts are counted over "
+           "the same case table.")
+    )
+
+
+# -- details ------------------------------------------------------------------------------------------
+
+
+def _section_envelope(doc: Document, tables: dict) -> None:
+    e = tables["audit"]["envelope"]
+    fit = e["sets"]["fit"]
+    doc.heading(2, "Conclusion 2 on the envelope, not on the jagged undamped peak")
+    doc.para(
+        "Eq. 11 from rest on y = h cos Ωt, Ω = 2πv/s, is solved in closed form: δ_A = A (cos Ωt − cos ωt) with "
+        "A = h Ω²/(ω² − Ω²). The bus leaves the section with cos(ΩΛ/v) = 1, so the free vibration after it has "
+        "amplitude 2|A| |sin(ωΛ/2v)|: the exit-phase factor |sin(ωΛ/2v)| swings between 0 and 1 as the speed changes, "
+        f"one full swing every {_f(fit['exit_cycle_dv_at_10'])} m/s near 10 m/s on the fitted set. That is the zig-zag of "
+        "every undamped whole-crossing curve: a speed that lets the bus leave at rest looks comfortable, the next one "
+        "does not. The envelope over exit phases, 2ρω²h Ω²/|ω² − Ω²| for the rear axle (ρ = b/c), and its phase "
+        "average (2/π of it) are smooth and rise with speed up to the resonance at "
+        f"{_f(fit['v_resonance'], 2)} m/s (fitted set; {_f(e['sets']['nominal']['v_resonance'], 2)} m/s on the nominal "
+        "what-if). Conclusion 2 is judged on this envelope and on the damped halfcar, whose free vibration decays."
+    )
+    rows = [[name, f"{_f(d['omega'], 3)}", f"{_f(d['v_resonance'], 2)}", _f(d["section_length"], 1)]
+            + [_f(x) for x in d["envelope_at_paper_speeds"].values()] for name, d in e["sets"].items()]
+    doc.table(["set", "ω [rad/s]", "resonance [m/s]", "section [m]"]
+              + [f"envelope at {float(v):g} m/s [m/s²]" for v in e["sets"]["fit"]["envelope_at_paper_speeds"]], rows,
+              "Eq. 11's envelope of the rear peak after the section (audit.envelope)")
+    if "envelope" in tables["figures"]:
+        doc.figure(tables["figures"]["envelope"], "Undamped peak (jagged), its envelope and phase average, damped halfcar")
+
+
+def _section_fragility(doc: Document, tables: dict) -> None:
+    a = tables["audit"]
+    c3 = _claim(tables, "c3")
+    doc.heading(2, "Table 6 and Conclusion 3: why the verdicts are fragile")
+    rows = []
+    for case in a["cases"]["cases"]:
+        if case["exit_cycles_table6"]:
+            cyc = case["exit_cycles_table6"]
+            rows.append([case["key"]] + [_f(cyc[g], 3) for g in ("low", "medium", "high")])
+    doc.para(
+        "In the paper's model the crossing's largest peak at 6 m/s is mostly the free vibration after the section, "
+        "scaled by the exit-phase factor. Where ω·(section time)/2π is close to a whole number the bus leaves the "
+        "section at rest and that group looks best for no physical reason:"
+    )
+    doc.table(["case", "low: ω Λ/(2π v)", "medium", "high"], rows, "Exit-phase cycles at the Table 6 speed (Eq. 11)")
+    ref = c3["reference"]
+    doc.para(
+        f"In the damped halfcar on the fitted set the three groups lie {_pct(ref['numbers']['spread'])} apart against the "
+        f"{_pct(tables['settings']['tolerance'], 0)} tolerance of 'no difference' (outcome '{ref['outcome']}'); the case "
+        "table below repeats the comparison at speeds a quarter m/s either side, with the damping ratio equal in every "
+        "group (fixed dampers make the softer groups more damped), other damping ratios and pitch inertias, and both "
+        f"geometry readings. Conclusion 3 {_count_text(c3)}; the paper's other reading, the low ratio worst, "
+        f"{_count_text(_claim(tables, 'c3_low'))}."
+    )
+    geo = a["geometry"]
+    for r in geo["nlp_sag_runs"]:
+        doc.para(
+            f"busopt's NLP under its limits returns k_rear/k_front = {_f(r['ratio'])} ({r['set']} set, {r['model']}): "
+            f"the static load ratio is {_f(geo['load_ratio'])}, and with the sag bound "
+            f"{'active' if r['sag_active'] else 'inactive'} (sags {_f(r['sag_front'], 3)} / {_f(r['sag_rear'], 3)} m) "
+            "equal sags force k_rear/k_front ≈ F_rear/F_front: a static result of the sag bound, not a comfort result."
+        )
+
+
+def _section_critique(doc: Document, tables: dict) -> None:
+    cr = tables["audit"]["critique"]
+    doc.heading(2, "The central critique, shown")
+    doc.para(
+        "Eq. 11: k(b + c)(u_A − y_A) = −m (b² + c²)/(b + c) ü_A, i.e. ü_A + ω²(u_A − y_A) = 0. Eq. 16: u_A1 = h cos(2πx/s) "
+        "+ h[1 − cos(2πx/s)] cos ωt. Substituted, the residual R = k(b + c)(u_A − y_A) + m (b² + c²)/(b + c) ü_A should "
+        "vanish; it does not, because Eq. 16 takes the road y_A itself as the particular solution. The true particular "
+        "solution is u_p = h ω²/(ω² − Ω²) cos Ωt, and from rest δ_A = h Ω²/(ω² − Ω²)(cos Ωt − cos ωt): a spring–mass "
+        "follows the road at low speed, so δ is small, while the closed forms give δ ≈ 2h at every speed. Table 3's "
+        "speed-independent front displacements are that fingerprint. Fitted set, condition I:"
+    )
+    rows = [[f"{r['v']:g}", _f(r["max_residual_kN"], 1), _f(r["max_spring_kN"], 1), _f(r["particular_gain"], 3),
+             _f(r["closed_form_net_front_cm"]), _f(r["eq11_net_front_cm"]), _f(r["ode_net_front_cm"]),
+             _f(r["printed_net_front_cm"])] for r in cr["rows"]]
+    doc.table(["v [m/s]", "max |R| [kN]", "max spring force [kN]", "ω²/(ω² − Ω²)", "δ_A closed forms [cm]",
+               "δ_A Eq. 11 exact [cm]", "δ_A CVODES [cm]", "δ_A printed [cm]"], rows,
+              f"Eq. 16 in Eq. 11 (2h = {_f(cr['two_h_cm'], 1)} cm; audit.critique)")
+
+
+def _section_derivation(doc: Document, tables: dict) -> None:
+    d = tables["audit"]["derivation"]
+    doc.heading(2, "Eq. 11 does not follow from the paper's own Eqs. 8–10 and 13")
+    doc.para(
+        "Eq. 10 gives δ_B = (b/c) δ_A, Eq. 13 u_B = δ_B + y_B, Eq. 8 u_G = (c u_A + b u_B)/(b + c). Put into Eq. 9, "
+        "k δ_A + k δ_B = −m ü_G, with u_A = δ_A + y_A: m (b² + c²)/(b + c) δ̈_A + k (b + c) δ_A = −m c (c ÿ_A + b ÿ_B)/(b + c). "
+        "The printed Eq. 11 is the same equation with the forcing −m (b² + c²)/(b + c) ÿ_A (it drops the road's "
+        "acceleration from ü_G). The natural frequency ω, hence every resonance speed, is the same; the forcing is not. "
+        f"In condition I (ÿ_B = 0) the printed forcing is (b² + c²)/c² = {_f(d['ratio_condition_I'])} times the consistent "
+        "one, so every condition I amplitude of Eq. 11 is that factor too large; in condition II the ratio is "
+        "(b² + c²)/(c |c + b e^(−iκL)|), independent of speed: "
+        + "; ".join(f"{_f(x['ratio_condition_II'])} on the {n} set (κL = {_f(x['kappa_L'], 3)} rad)" for n, x in d["sets"].items())
+        + ". Calling busopt's `paper` model \"the paper's own ODE solved properly\" means the printed Eq. 11 solved "
+        "properly; the conclusions that rest on ratios and frequencies (rear/front = b/c in this model, the resonance "
+        "speeds, the shape of the envelope in condition I) do not change, the amplitudes do."
+    )
+
+
+def _section_cases(doc: Document, tables: dict) -> None:
+    a = tables["audit"]
+    doc.heading(2, "Verdicts over the plausible range (the case table)")
+    rows = [[k, r["label"], _f(r["s"]), _f(r["k_kN"], 0), str(r["periods"]), _pct(r["rms"]),
+             "yes" if r["plausible"] else "no"] for k, r in a["cases"]["roads"].items()]
+    doc.table(["road", "what", "s [m]", "k [kN/m]", "waves", "RMS against Tables 3–5", "plausible"], rows,
+              f"Road variants; plausible = RMS at most {_f(tables['settings']['plausible_rms_factor'], 1)} times the fit's")
+    ids = [c["id"] for c in a["claims"]["claims"]]
+    by_case: dict = {}
+    for c in a["claims"]["claims"]:
+        for r in c["cases"]:
+            by_case.setdefault(r["case"], {"plausible": r["plausible"]})[c["id"]] = r["outcome"]
+    rows = [[k, "yes" if d["plausible"] else "no"] + [d.get(i, "–") for i in ids] for k, d in by_case.items()]
+    doc.table(["case", "plausible"] + [CLAIM_TITLES[i].split(":")[0] + (" (" + i + ")") for i in ids], rows,
+              "Outcome of every claim in every case (– = the case cannot judge it; undamped raw peaks do not judge "
+              "Conclusion 2)")
+
+
+def _section_seats(doc: Document, tables: dict) -> None:
+    s = tables["audit"]["seats"]
+    doc.heading(2, "Comfort where passengers sit (ISO frequency-weighted metrics)")
+    doc.para(
+        "The conclusions above use unweighted peaks above the axles. Here the damped halfcar on the fitted set, medium "
+        "springs, over the whole crossing: frequency-weighted r.m.s. a_w, VDV and MTVV (`ISO 2631-1`, W_k) at the body's "
+        "front end, the front axle, mid-wheelbase, the rear axle and the rear end. Rearmost seat worse than the foremost "
+        "at every one of the paper's speeds: " + ", ".join(f"{k} {v}" for k, v in s["rear_worse"].items()) + "."
+    )
+    rows = [[f"{r['v']:g}", f"{r['x_seat']:g}", _f(r["a_w"], 4), _f(r["vdv"], 4), _f(r["mtvv"], 4), _f(r["peak_weighted"], 4)]
+            for r in s["rows"]]
+    doc.table(["v [m/s]", "seat [m behind the front axle]", "a_w [m/s²]", "VDV [m/s^1.75]", "MTVV [m/s²]",
+               "peak weighted |a| [m/s²]"], rows, "Per-seat ISO metrics (audit.seats)")
+
+
+def _section_geometry(doc: Document, tables: dict) -> None:
+    geo = tables["audit"]["geometry"]
+    doc.heading(2, "Geometry plausibility")
+    doc.bullets([
+        f"Wheelbase {_f(geo['wheelbase'], 1)} m on a {_f(geo['body_length'], 1)} m body leaves {_f(geo['overhangs_total'], 1)} m "
+        "for both overhangs together, 0.5 m a side in busopt's preset: front seats then sit over the front axle.",
+        f"The Table 6 springs sag {_f(geo['sag_min'], 2)}–{_f(geo['sag_max'], 2)} m under the static axle loads, "
+        f"against busopt's range for a real bus of {_f(geo['sag_bounds'][0], 2)}–{_f(geo['sag_bounds'][1], 2)} m.",
+        "The paper also says the front wheel is \"1/3 from the center of gravity\": the case table runs that reading "
+        "too (rows 'front wheel 1/3 from the CG'), where the paper's own model makes the front the bumpier end.",
+    ])
+
+
+def audit_details(doc: Document, tables: dict) -> None:
+    """The audit's detail sections, after the method."""
+    doc.heading(1, "Audit details")
+    _section_envelope(doc, tables)
+    _section_fragility(doc, tables)
+    _section_critique(doc, tables)
+    _section_derivation(doc, tables)
+    _section_cases(doc, tables)
+    _section_seats(doc, tables)
+    _section_geometry(doc, tables)
