@@ -99,6 +99,9 @@ def envelope_section(bus: Bus, sets: dict, resonance: dict, settings: StudySetti
         w = paper_omega(ps["k"], bus.mass, bus.cg_to_front_axle, bus.cg_to_rear_axle)
         lam = ps["s"] * ps["periods"]
         env = [eq11_tail_envelope(w, ps["h"], ps["s"], rho, float(v)) for v in speeds]
+        # The closed form costs nothing: a fine speed grid for the figure, whatever the sweep's step.
+        fine = np.linspace(speeds[0], speeds[-1], 721)
+        env_fine = [eq11_tail_envelope(w, ps["h"], ps["s"], rho, float(v)) for v in fine]
         factor = [eq11_exit_factor(w, lam, float(v)) for v in speeds]
         raw = np.maximum(resonance[name]["models"]["paper"]["all_acc_front"], resonance[name]["models"]["paper"]["all_acc_rear"])
         v_res = w * ps["s"] / (2 * math.pi)
@@ -106,6 +109,7 @@ def envelope_section(bus: Bus, sets: dict, resonance: dict, settings: StudySetti
         out[name] = {
             "omega": w, "v_resonance": v_res, "section_length": lam,
             "envelope": env, "phase_average": [2 / math.pi * e for e in env], "exit_factor": factor,
+            "fine_speeds": fine.tolist(), "fine_envelope": env_fine,
             "tail_estimate": [e * fa for e, fa in zip(env, factor)], "raw_worst": raw.tolist(),
             # One exit-phase cycle in speed: ω Λ/v changes by 2π (the period of the jagged curve).
             "exit_cycle_dv_at_10": 2 * math.pi * 10.0**2 / (w * lam),
@@ -147,6 +151,32 @@ def critique_section(bus: Bus, sets: dict, comparison: dict, settings: StudySett
             "printed_net_front_cm": cmp["printed"]["net_front_cm"],
         })
     return {"set": "fit", "omega": w, "two_h_cm": 200 * h, "rows": rows}
+
+
+def profile_section(bus: Bus, fits: dict, settings: StudySettings) -> dict:
+    """The fit's RMS profile over s (best k of the grid at each s) and Eq. 11's resonance speed there.
+
+    From the headline spec's (s, k) grid of the run (no new evaluation): the wavelengths whose best
+    RMS is within ``plausible_rms_factor`` of the fit's, the resonance speeds ``ω(k) s/2π`` they imply,
+    and the grid point whose resonance is nearest the paper's 8 m/s with its RMS.
+    """
+    head = spec_by_key(fits, fits["headline"])
+    s_axis, k_axis = np.asarray(head["grid"]["s"]), np.asarray(head["grid"]["k"])
+    rms = np.asarray(head["grid"]["rms_reachable"])
+    j = np.argmin(rms, axis=1)
+    prof = rms[np.arange(s_axis.size), j]
+    kbest = k_axis[j]
+    v_res = np.array([paper_omega(k, bus.mass, bus.cg_to_front_axle, bus.cg_to_rear_axle) * s / (2 * math.pi)
+                      for s, k in zip(s_axis, kbest)])
+    ok = prof <= settings.plausible_rms_factor * head["fit_reachable"]["rms"]
+    claim = paper_values()["resonance_claim"]["v"]
+    i8 = int(np.argmin(np.abs(v_res - claim)))
+    return {"s": s_axis.tolist(), "k_best": kbest.tolist(), "k_best_kN": (kbest / 1e3).tolist(), "rms": prof.tolist(), "v_resonance": v_res.tolist(),
+            "plausible": ok.tolist(),
+            "plausible_s": [float(s_axis[ok].min()), float(s_axis[ok].max())] if ok.any() else None,
+            "plausible_v_resonance": [float(v_res[ok].min()), float(v_res[ok].max())] if ok.any() else None,
+            "nearest_8": {"s": float(s_axis[i8]), "k_kN": float(kbest[i8] / 1e3), "v_resonance": float(v_res[i8]),
+                          "rms": float(prof[i8])}}
 
 
 def derivation_section(bus: Bus, sets: dict) -> dict:
@@ -453,6 +483,7 @@ def audit_sections(tables: dict, bus: Bus, settings: StudySettings, progress) ->
         "envelope": envelope,
         "critique": critique_section(bus, tables["sets"], tables["comparison"], settings),
         "derivation": derivation_section(bus, tables["sets"]),
+        "profile": profile_section(bus, tables["fits"], settings),
         "seats": seats,
         "cases": cases,
         "claims": claims_section(cases, envelope, tables["loads"], bus, settings, seats),

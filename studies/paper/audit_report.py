@@ -37,7 +37,7 @@ def _claim(tables: dict, cid: str) -> dict:
 
 def _count_text(c: dict) -> str:
     n = c["counts"]
-    return (f"holds in {n['holds']} of {c['n_plausible']} plausible cases ({n['depends']} depend on speed, {n['tie']} ties, "
+    return (f"holds in {n['holds']} of {c['n_plausible']} plausible cases ({n['depends']} depend, {n['tie']} ties, "
             f"{n['fails']} fail)")
 
 
@@ -138,10 +138,12 @@ def _section_envelope(doc: Document, tables: dict) -> None:
         "amplitude 2|A| |sin(ωΛ/2v)|: the exit-phase factor |sin(ωΛ/2v)| swings between 0 and 1 as the speed changes, "
         f"one full swing every {_f(fit['exit_cycle_dv_at_10'])} m/s near 10 m/s on the fitted set. That is the zig-zag of "
         "every undamped whole-crossing curve: a speed that lets the bus leave at rest looks comfortable, the next one "
-        "does not. The envelope over exit phases, 2ρω²h Ω²/|ω² − Ω²| for the rear axle (ρ = b/c), and its phase "
-        "average (2/π of it) are smooth and rise with speed up to the resonance at "
+        "does not. The envelope over exit phases of the vibration after the section, 2ρω²h Ω²/|ω² − Ω²| for the rear "
+        "axle (ρ = b/c), and its phase average (2/π of it) are smooth and rise with speed up to the resonance at "
         f"{_f(fit['v_resonance'], 2)} m/s (fitted set; {_f(e['sets']['nominal']['v_resonance'], 2)} m/s on the nominal "
-        "what-if). Conclusion 2 is judged on this envelope and on the damped halfcar, whose free vibration decays."
+        "what-if). Above the resonance the forced response on the section can exceed it (the figure's right end). "
+        "Conclusion 2 is judged on this envelope at the paper's speeds and on the damped halfcar, whose free vibration "
+        "decays."
     )
     rows = [[name, f"{_f(d['omega'], 3)}", f"{_f(d['v_resonance'], 2)}", _f(d["section_length"], 1)]
             + [_f(x) for x in d["envelope_at_paper_speeds"].values()] for name, d in e["sets"].items()]
@@ -241,6 +243,25 @@ def _section_cases(doc: Document, tables: dict) -> None:
               "Conclusion 2)")
 
 
+def _section_profile(doc: Document, tables: dict) -> None:
+    pr = tables["audit"]["profile"]
+    doc.heading(2, "The resonance claim over the wavelength the paper does not give")
+    ps, pv = pr["plausible_s"], pr["plausible_v_resonance"]
+    n8 = pr["nearest_8"]
+    doc.para(
+        "From the fit's own (s, k) grid: at each wavelength the best spring and its RMS against the printed tables. "
+        + (f"Within {_f(tables['settings']['plausible_rms_factor'], 1)} times the fit's RMS, s runs over "
+           f"{_f(ps[0], 1)}–{_f(ps[1], 1)} m, where Eq. 11 resonates at {_f(pv[0], 1)}–{_f(pv[1], 1)} m/s. " if ps else "")
+        + f"The grid point resonating nearest 8 m/s is s = {_f(n8['s'], 2)} m, k = {_f(n8['k_kN'], 0)} kN/m "
+        f"(resonance {_f(n8['v_resonance'], 2)} m/s) at RMS {_pct(n8['rms'])}: resonance at 8 m/s needs a road the "
+        "printed tables do not support."
+    )
+    rows = [[_f(s, 2), _f(k, 0), _pct(r), _f(v, 1), "yes" if ok else "no"]
+            for s, k, r, v, ok in zip(pr["s"], pr["k_best_kN"], pr["rms"], pr["v_resonance"], pr["plausible"])]
+    doc.table(["s [m]", "best k [kN/m]", "RMS", "Eq. 11 resonance [m/s]", "plausible"], rows,
+              "RMS profile over s (audit.profile, from the fit's grid)")
+
+
 def _section_seats(doc: Document, tables: dict) -> None:
     s = tables["audit"]["seats"]
     doc.heading(2, "Comfort where passengers sit (ISO frequency-weighted metrics)")
@@ -277,5 +298,6 @@ def audit_details(doc: Document, tables: dict) -> None:
     _section_critique(doc, tables)
     _section_derivation(doc, tables)
     _section_cases(doc, tables)
+    _section_profile(doc, tables)
     _section_seats(doc, tables)
     _section_geometry(doc, tables)

@@ -133,7 +133,7 @@ def fig_resonance(tables: dict, path: Path, dpi: int = DPI["full"]) -> Path:
             ax.axvline(claim, color="k", lw=0.6, alpha=0.5)
             if key == "II":
                 ax.plot([r["v"] for r in t4], [max(r["acc_front"], r["acc_rear"]) for r in t4], "kx", ms=8, mew=2,
-                        label="Table 4 (printed)")
+                        label="Table 4 (printed; its column read as net acceleration)")
             ax.set_yscale("log")
             ax.grid(alpha=0.3, which="both")
             p = tables["sets"][name]
@@ -142,7 +142,9 @@ def fig_resonance(tables: dict, path: Path, dpi: int = DPI["full"]) -> Path:
             ax.set_xlabel("speed v [m/s]")
             ax.set_ylabel("max(front, rear) peak |a| [m/s²]")
         axes[i, 0].legend(fontsize="x-small")
-    fig.suptitle("Resonance: dashed = speed where the road frequency meets Eq. 11's ω; dotted = halfcar modes")
+    fig.suptitle("Resonance: dashed = speed where the road frequency meets Eq. 11's ω; dotted = halfcar modes\n"
+                 "absolute accelerations (Table 4 printed, read as net in the fit); undamped curves zig-zag with the "
+                 "exit phase (fig_envelope)", fontsize="medium")
     return _save(fig, path, dpi)
 
 
@@ -222,7 +224,9 @@ def fig_conclusions(tables: dict, path: Path, dpi: int = DPI["full"]) -> Path:
         ax.grid(alpha=0.3, axis="y")
     axes[0, 0].legend(fontsize="x-small")
     axes[0, 2].legend(fontsize="x-small")
-    fig.suptitle("Conclusions audit: whole-crossing peaks of the absolute acceleration above the axles")
+    fig.suptitle("Conclusions audit: whole-crossing peaks of the absolute acceleration above the axles\n"
+                 "undamped curves zig-zag with the phase at which the bus leaves the section (fig_envelope)",
+                 fontsize="medium")
     return _save(fig, path, dpi)
 
 
@@ -313,8 +317,10 @@ def fig_envelope(tables: dict, path: Path, dpi: int = DPI["full"]) -> Path:
         e = env["sets"][name]
         cur = tables["resonance"][name]["models"]["halfcar_damped"]
         ax.plot(speeds, e["raw_worst"], color=COLORS["paper"], lw=1.0, marker=".", label="Eq. 11 by CVODES, whole crossing (jagged)")
-        ax.plot(speeds, e["envelope"], color="k", lw=1.6, label="Eq. 11 envelope over exit phases")
-        ax.plot(speeds, e["phase_average"], color="k", lw=1.2, ls="--", label="Eq. 11 phase average (2/π)")
+        ax.plot(e["fine_speeds"], e["fine_envelope"], color="k", lw=1.6,
+                label="Eq. 11 envelope over exit phases (vibration after the section)")
+        ax.plot(e["fine_speeds"], 2 / np.pi * np.asarray(e["fine_envelope"]), color="k", lw=1.2, ls="--",
+                label="Eq. 11 phase average (2/π of it)")
         ax.plot(speeds, e["tail_estimate"], color="tab:gray", lw=0.8, ls=":", label="envelope x exit factor |sin(ωΛ/2v)|")
         ax.plot(speeds, np.maximum(cur["all_acc_front"], cur["all_acc_rear"]), color=COLORS["halfcar_damped"], lw=1.6,
                 label=MODEL_LABELS["halfcar_damped"])

@@ -58,7 +58,7 @@ CONDITIONS = ("I", "II", "III")
 PEAK_QUANTITIES = ("net_front_cm", "net_rear_cm", "netacc_front", "netacc_rear", "absacc_front", "absacc_rear")
 MODEL_LABELS = {
     "closed_form": "printed closed forms (Eqs. 16, 21, 26)",
-    "paper": "paper ODE (Eq. 11) by CVODES",
+    "paper": "paper ODE (printed Eq. 11) by CVODES",
     "halfcar": "halfcar, undamped",
     "halfcar_damped": "halfcar, damped",
 }

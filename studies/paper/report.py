@@ -81,8 +81,8 @@ def build_report(tables: dict) -> Document:
         f"(the {head['n_excluded_rows']} printed rows of {_tables_text(head['excluded_rows'])}, {n_excl} cells, are left "
         "out because each holds a cell that no parameter choice reaches; listed below). "
         f"Fitted to all {fits['n_cells']} cells the same model's best RMS is {pct(head['fit_all']['rms'])}.",
-        f"**Reading of the tables.** The printed closed forms reproduce Tables 3 and 5 far better than the paper's own "
-        f"ODE solved properly (best ODE fit: RMS {pct(of['rms'])}, s = {f(of['s'], 2)} m, k = {f(sets['fit_ode']['k_kN'], 0)} kN/m"
+        f"**Reading of the tables.** The printed closed forms reproduce Tables 3 and 5 far better than the printed Eq. 11 "
+        f"solved properly (which itself does not follow from the paper's Eqs. 8–10, see Audit details; best ODE fit: RMS {pct(of['rms'])}, s = {f(of['s'], 2)} m, k = {f(sets['fit_ode']['k_kN'], 0)} kN/m"
         f"{', k on the bound of the box' if 'k' in of['on_bound'] else ''}; RMS {_opt(ode['rms_by_table'].get('3'))} on Table 3 "
         "alone, whose condition I does not depend on the section length): Tables 3 and 5 were computed from the printed "
         "closed forms, "
