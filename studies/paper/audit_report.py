@@ -178,6 +178,15 @@ def _section_fragility(doc: Document, tables: dict) -> None:
         f"geometry readings. Conclusion 3 {_count_text(c3)}; the paper's other reading, the low ratio worst, "
         f"{_count_text(_claim(tables, 'c3_low'))}."
     )
+    c3nom = next((r for r in c3["cases"] if r["case"] == "nominal | halfcar, damped"), None)
+    if c3nom:
+        J = c3nom["numbers"]["J"]
+        best = min(J, key=J.get)
+        doc.para(
+            f"On the nominal what-if road the damped halfcar ranks the groups low / medium / high {_f(J['low'], 3)} / "
+            f"{_f(J['medium'], 3)} / {_f(J['high'], 3)} m/s² at 6 m/s: the {best} ratio is best there "
+            f"({_pct(c3nom['numbers']['spread'])} spread)" + (": the opposite of Conclusion 3." if best == "low" else ".")
+        )
     geo = a["geometry"]
     for r in geo["nlp_sag_runs"]:
         doc.para(
