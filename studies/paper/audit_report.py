@@ -189,11 +189,16 @@ def _section_fragility(doc: Document, tables: dict) -> None:
         )
     geo = a["geometry"]
     for r in geo["nlp_sag_runs"]:
+        if r["sag_active"] and abs(r["ratio_over_load_ratio"] - 1) <= 0.1:
+            why = ("a sag bound is active and the two sags are nearly equal, which forces k_rear/k_front ≈ "
+                   "F_rear/F_front: a static result of the sag bound, not a comfort result.")
+        elif r["sag_active"]:
+            why = "a sag bound is active, so statics set one spring; the ratio is not a comfort result alone."
+        else:
+            why = "no sag bound is active: within busopt's limits this ratio is a comfort result."
         doc.para(
-            f"busopt's NLP under its limits returns k_rear/k_front = {_f(r['ratio'])} ({r['set']} set, {r['model']}): "
-            f"the static load ratio is {_f(geo['load_ratio'])}, and with the sag bound "
-            f"{'active' if r['sag_active'] else 'inactive'} (sags {_f(r['sag_front'], 3)} / {_f(r['sag_rear'], 3)} m) "
-            "equal sags force k_rear/k_front ≈ F_rear/F_front: a static result of the sag bound, not a comfort result."
+            f"busopt's NLP under its limits returns k_rear/k_front = {_f(r['ratio'])} ({r['set']} set, {r['model']}; "
+            f"static load ratio {_f(geo['load_ratio'])}, sags {_f(r['sag_front'], 3)} / {_f(r['sag_rear'], 3)} m): " + why
         )
 
 
