@@ -469,6 +469,7 @@ def _section_groups(doc: Document, tables: dict) -> None:
 
 
 def _section_conclusions(doc: Document, tables: dict) -> None:
+    """The conclusions audit on the sweeps. Long because its three tables and their notes read top to bottom."""
     concl = tables["conclusions"]
     doc.heading(1, "Conclusions audit")
     doc.para(
