@@ -20,8 +20,8 @@ Example
 >>> round(result.peak("seat@8.5", "acceleration"), 2)           # continuous peak |a| [m/s^2]
 2.83
 >>> from busopt.comfort import comfort_metrics
->>> round(comfort_metrics(result, "seat@8.5")["weighted_rms"], 3)   # ISO 2631-1 a_w [m/s^2]
-0.469
+>>> round(comfort_metrics(result, "seat@8.5")["weighted_rms"], 3)   # ISO 2631-1 a_w [m/s^2] until the rear wheel is off
+0.493
 >>> result.warnings                              # where the linear model leaves its range: none
 ()
 >>> two = Route(((0.0, Hump(0.075, 3.7)), (30.0, Hump(0.075, 3.7))))   # features at 0 m and 30 m
