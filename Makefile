@@ -33,6 +33,8 @@ bench: $(VENV)/.installed
 	$(PY) benchmarks/bench_sensitivity.py
 	$(PY) benchmarks/bench_sensitivity_global.py
 	$(PY) benchmarks/bench_ride.py
+	$(PY) benchmarks/bench_filtered.py
+	$(PY) benchmarks/bench_sweep.py
 
 # Mutation testing (slow, not in CI): cosmic-ray mutates the module in mutation.toml one change at a
 # time IN PLACE (each mutant reverted after its run; do not edit the tree meanwhile) and runs the
