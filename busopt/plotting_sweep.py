@@ -3,15 +3,26 @@ combination, up to a few) or two (a filled map of the output over the pair)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from matplotlib.figure import Figure
 
+from .bus import Bus
 from .plotting import save_figure
+from .sensitivity.samples import QUANTITIES
 
 __all__ = ["draw_sweep", "plot_sweep"]
 
 #: Most lines drawn against one parameter (the other columns' combinations beyond it are dropped).
 MAX_LINES = 8
+
+
+def _label(column: str) -> str:
+    """A parameter or output column with its SI unit: ``k_front [N/m]``, ``seat@9.0.vdv [m/s^1.75]``."""
+    units = {f.name: f.metadata.get("unit") for f in dataclasses.fields(Bus)} | {"speed": "m/s"}
+    unit = units.get(column) or QUANTITIES.get(column.rsplit(".", 1)[-1])
+    return f"{column} [{unit}]" if unit else column
 
 
 def draw_sweep(frame, output: str, parameters, x: str, y: str | None = None) -> Figure:
@@ -36,8 +47,9 @@ def draw_sweep(frame, output: str, parameters, x: str, y: str | None = None) -> 
                 ax.plot(group[x], group[output], marker=".", label=label)
             if others:
                 ax.legend(fontsize=7)
-        ax.set_xlabel(x)
-        ax.set_ylabel(output)
+        ax.set_xlabel(_label(x))
+        ax.set_ylabel(_label(output))
+        note = ""
     else:
         table = ok.pivot_table(index=y, columns=x, values=output, aggfunc="mean")
         if table.isna().to_numpy().mean() > 0.5:  # samples, not a grid: one coloured point per row
@@ -45,10 +57,12 @@ def draw_sweep(frame, output: str, parameters, x: str, y: str | None = None) -> 
         else:
             mesh = ax.pcolormesh(table.columns.to_numpy(float), table.index.to_numpy(float), table.to_numpy(float),
                                  shading="nearest")
-        fig.colorbar(mesh, ax=ax, label=output)
-        ax.set_xlabel(x)
-        ax.set_ylabel(y)
-    ax.set_title(f"{output} over the sweep ({len(ok)} rows, {len(frame) - len(ok)} failed)", fontsize=10)
+        fig.colorbar(mesh, ax=ax, label=_label(output))
+        ax.set_xlabel(_label(x))
+        ax.set_ylabel(_label(y))
+        others = [c for c in parameters if c not in (x, y) and frame[c].nunique() > 1]
+        note = f"; each cell the mean over {', '.join(others)}" if others else ""
+    ax.set_title(f"{output} over the sweep ({len(ok)} rows, {len(frame) - len(ok)} failed{note})", fontsize=9)
     return fig
 
 

@@ -323,7 +323,9 @@ def test_the_figure_draws_a_grid_as_a_map_and_samples_as_points(tmp_path):
     means = frame.groupby(["speed", "k_front"])["front_axle.peak_deflection"].mean().to_numpy()
     np.testing.assert_allclose(np.asarray(mesh.get_array()).ravel(), means, rtol=1e-15)
     one = draw_sweep(frame, "front_axle.peak_deflection", columns, "speed").axes[0]
-    assert len(one.lines) == 8 and one.get_xlabel() == "speed"  # 4 k_front x 2 c_front lines
+    assert len(one.lines) == 8 and one.get_xlabel() == "speed [m/s]"  # 4 k_front x 2 c_front lines
+    assert one.get_ylabel() == "front_axle.peak_deflection [m]" and two.get_xlabel() == "k_front [N/m]"
+    assert two.get_title().endswith("each cell the mean over c_front)")
 
 
 def test_the_global_analysis_runs_on_the_same_engine(cluster):
