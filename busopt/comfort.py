@@ -277,21 +277,21 @@ def comfort_metrics_by_window(result, point, windows=None, criterion: ComfortCri
         running = running_rms(result.t, series.weighted_acceleration, series.weighted_jerk, series.aw2_integral)
     out = {}
     for window in windows:
-        runs = result.window_runs(window)
+        runs, exposure = result.window_runs(window), result.exposure_runs(window)
         peak = peak_acceleration
         if peak is None:
             peak = hermite_peak(result.t, series.acceleration, series.jerk, runs)
         entry = dict.fromkeys(METRIC_KEYS)
         entry["iso_notes"] = []
         entry["peak_acceleration"] = float(peak)
-        entry["duration"] = _exposure(result.t, result.exposure_runs(window))
+        entry["duration"] = _exposure(result.t, exposure)
         if running is None:
             if criterion.metric == "peak":
                 entry["meets_limit"] = criterion.meets(peak)
             out[window] = entry
             continue
         m = _metric_arrays(
-            result.t, runs, result.exposure_runs(window), series.acceleration, series.jerk, series.weighted_acceleration, series.weighted_jerk,
+            result.t, runs, exposure, series.acceleration, series.jerk, series.weighted_acceleration, series.weighted_jerk,
             series.a2_integral, series.aw2_integral, series.aw4_integral, series.awf2_integral, running,
         )
         m = {k: (v if k == "duration" else _finite(v)) for k, v in m.items()}
