@@ -299,9 +299,10 @@ def test_sensitivities_through_the_averaged_road_match_central_differences():
     bus = CITY.replace(tyre_contact_length=L_BUS)
     route = Route.single(Table(0.06, 1.0, 2.0))
     speed = 6.0
-    # (peak_deflection is left out: LocalModel reads it body over road, simulate body over wheel
-    # for halfcar4, 0.0741 against 0.0645 m at l = 0 too; not a footprint matter)
-    outputs = [Output("seat@3.0", 3.0, "peak_acceleration"), Output("rear_axle", CITY.wheelbase, "peak_acceleration")]
+    # peak_deflection is the suspension's, body over wheel, as simulate's (it read body over road
+    # until session 8: 0.0741 against 0.0645 m)
+    outputs = [Output("seat@3.0", 3.0, "peak_acceleration"), Output("rear_axle", CITY.wheelbase, "peak_acceleration"),
+               Output("front_axle", 0.0, "peak_deflection"), Output("rear_axle", CITY.wheelbase, "peak_deflection")]
     names = ["k_front", "tyre_stiffness_rear", "speed", "road.height", "road.ramp_length"]
     params = resolve_parameters(names, bus, route, "halfcar4", speed)
     options = SolverOptions()
@@ -322,3 +323,22 @@ def test_sensitivities_through_the_averaged_road_match_central_differences():
             fd = (4 * fine[o] - coarse[o]) / 3
             worst = max(worst, abs(local[o].gradient[j] - fd) / abs(fd))
     assert worst < 1e-5, worst
+
+
+def test_halfcar4_peak_deflection_is_body_over_wheel_on_both_local_paths():
+    """The suspension deflection of a model with unsprung masses is body over wheel (its own
+    ``deflection_AXLE`` rows), on the forward-sensitivity path and on the weighted one alike, as
+    simulate's; body over road is larger (it adds the tyre's deflection)."""
+    from busopt.sensitivity import LocalModel, Output, resolve_parameters
+
+    route, speed = Route.single(Hump(0.075, 3.7)), 5.0
+    deflections = [Output("front_axle", 0.0, "peak_deflection"), Output("rear_axle", CITY.wheelbase, "peak_deflection")]
+    result = simulate(CITY, route, speed, model="halfcar4", tail=5.0)
+    params = resolve_parameters(["k_front"], CITY, route, "halfcar4", speed)
+    for extra in ([], [Output("seat@3.0", 3.0, "weighted_rms")]):
+        local = LocalModel(CITY, route, params, deflections + extra, model="halfcar4", tail=5.0).evaluate(speed)
+        for o in deflections:
+            assert local[o].value == pytest.approx(result.peak(o.point, "deflection"), rel=1e-6)
+            road = result.road_front if o.point == "front_axle" else result.road_rear
+            body_over_road = np.max(np.abs(result.points[o.point].displacement - road))
+            assert local[o].value < body_over_road - 1e-3

@@ -19,6 +19,7 @@ from busopt.sensitivity.global_analysis import (
     split_ranges,
 )
 from busopt.sensitivity.samples import Criterion, CrossingSampler, default_criteria
+from busopt.simulate import simulate
 
 A, B = 7.0, 0.1
 PI_BOX = [(-math.pi, math.pi)] * 3
@@ -237,3 +238,24 @@ def test_default_criteria_follow_the_issue():
     labels = [c.label for c in crit]
     assert labels == ["seat@0.0.weighted_rms", "seat@4.5.weighted_rms", "seat@9.0.weighted_rms",
                       "seat@9.0.peak_acceleration", "front_axle.peak_deflection", "rear_axle.peak_deflection"]
+
+
+def test_halfcar4_deflection_is_body_over_wheel_and_its_gradient_sees_past_a_phase_boundary():
+    """halfcar4's suspension deflection is its own body-over-wheel row (simulate's), not z - y
+    (it crashed the gradient path and gave NaN values until session 8). Over the round-top's
+    leading edge the front deflection's largest sample is the phase boundary, whose refined peak lies
+    in the next phase: the gradient must come from there (it was the boundary sample's, 2 % off)."""
+    bus, route = Bus.city_bus_12m(), Route.single(Hump(0.075, 3.7))
+    criteria = (Criterion("peak_deflection", "front_axle"), Criterion("peak_deflection", "rear_axle"))
+    s = CrossingSampler(bus, route, ("k_front", "speed"), criteria, model="halfcar4", tail=5.0)
+    x = np.array([bus.k_front, 5.0])
+    F, G = s.gradient(x[None, :])
+    result = simulate(bus, route, 5.0, model="halfcar4", tail=5.0)
+    assert F[0] == pytest.approx([result.peak(a, "deflection") for a in ("front_axle", "rear_axle")], rel=1e-6)
+    assert s.evaluate(x[None, :])[0] == pytest.approx(F[0], rel=1e-6)
+    for j in range(x.size):
+        h = 1e-4 * x[j]
+        step = np.zeros_like(x)
+        step[j] = h
+        fd = (s.evaluate((x + step)[None, :])[0] - s.evaluate((x - step)[None, :])[0]) / (2 * h)
+        assert G[0, :, j] == pytest.approx(fd, rel=1e-4), s.parameters[j]

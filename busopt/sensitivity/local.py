@@ -25,7 +25,8 @@ import casadi as ca
 import numpy as np
 
 from ..bus import ParameterError
-from ..crossing import OUTPUT_ROW, evaluate, seat_comfort, weighted_crossing_function
+from ..crossing import (OUTPUT_ROW, evaluate, model_output_row, seat_comfort, suspension_deflection_rows,
+                        weighted_crossing_function)
 from ..models import contact_length, get_model, parameter_vector
 from ..models.common import parameter_names
 from ..phases import crossing_inputs, exposure_phases, plan_phases
@@ -206,6 +207,12 @@ class LocalModel:
         self.bus_vector = np.asarray(parameter_vector(bus, model), float)
         self.q = np.array([p.value for p in self.road_parameters])
         self._road_seeds = self._road_directions()
+        # A model's own suspension deflection rows (body over wheel, halfcar4) ride along with the
+        # engine's rows: suspension_deflection_rows prefers them to z - y (body over road).
+        own = model_output_row(model)
+        self.extra_rows = tuple(name for axle in ("front", "rear") for name in (f"deflection_{axle}", f"deflection_{axle}_rate")
+                                if name in own and any(o.quantity == "peak_deflection" for o in self.outputs))
+        self.row = {**OUTPUT_ROW, **{name: len(OUTPUT_ROW) + i for i, name in enumerate(self.extra_rows)}}
         self._function = self._build() if self.weighted else None
 
     def _seeds(self) -> np.ndarray:
@@ -242,7 +249,7 @@ class LocalModel:
         sample times with their derivatives, from the forward-sensitivity crossing (one CVODES call
         per phase)."""
         n_dir, nb = len(self.parameters), len(self.bus_vector)
-        fn = sensitivity_crossing_function(self.model, self.structure, self.options.integrator_key, n_dir)
+        fn = sensitivity_crossing_function(self.model, self.structure, self.options.integrator_key, n_dir, self.extra_rows)
         Y, X, S = evaluate(fn, self.bus_vector, float(speed), self.road, self._road_seeds)
         D = self._road_seeds / self.scale  # per unit of each parameter
         offsets = self._phase_offsets()
@@ -250,7 +257,7 @@ class LocalModel:
         first = np.cumsum([0] + [p.n_samples for p in self.phases])
 
         def row_gradients(samples):
-            out = np.empty((len(OUTPUT_ROW), len(samples), n_dir))
+            out = np.empty((len(self.row), len(samples), n_dir))
             for j, i in enumerate(samples):
                 k = phase_of[i]
                 front, rear, n = self.structure[k]
@@ -258,7 +265,7 @@ class LocalModel:
                 P = np.concatenate([self.bus_vector, [speed], self.road[offsets[k] : offsets[k] + size]])
                 Dk = np.vstack([D[: nb + 1], D[nb + 1 + offsets[k] : nb + 1 + offsets[k] + size]])
                 tau = (i - first[k]) / (n - 1)
-                g = output_derivatives(self.model, front, rear, n_dir)
+                g = output_derivatives(self.model, front, rear, n_dir, self.extra_rows)
                 out[:, j, :] = np.asarray(g(X[:, i], S[:, i].reshape(-1, n_dir, order="F") / self.scale, tau, P, Dk))
             return out
 
@@ -282,7 +289,9 @@ class LocalModel:
         road = self.road_fn(bus, q[: len(self.road_parameters)])
         fn = weighted_crossing_function(self.model, self.structure, self.options.weighted_integrator_key)
         Y, I = fn(bus, speed, road)  # noqa: E741
-        Z = ca.vertcat(ca.vec(Y[: len(OUTPUT_ROW), :]), self._comfort(bus, speed, road, I), self._times(road, speed))
+        own = model_output_row(self.model, weighted=True)
+        rows = list(range(len(OUTPUT_ROW))) + [own[name] for name in self.extra_rows]
+        Z = ca.vertcat(ca.vec(Y[rows, :]), self._comfort(bus, speed, road, I), self._times(road, speed))
         J = ca.jtimes(Z, ca.vertcat(bus, speed, q[: len(self.road_parameters)]), ca.DM(self._seeds()))
         return ca.Function("local_sensitivities", [bus, speed, q], [ca.densify(Z), ca.densify(J)])
 
@@ -340,7 +349,7 @@ class LocalModel:
         metrics with theirs, from ``casadi.jtimes`` (forward mode) of the weighted crossing."""
         Z, J = evaluate(self._function, self.bus_vector, float(speed), self.q if self.q.size else [0.0])
         Z, J = Z.ravel(), J / self.scale  # per unit of each parameter
-        N, rows, k = self.n_samples, len(OUTPUT_ROW), len(self.comfort_seats)
+        N, rows, k = self.n_samples, len(self.row), len(self.comfort_seats)
         Y, dY = Z[: rows * N].reshape(N, rows).T, J[: rows * N].reshape(N, rows, -1).transpose(1, 0, 2)
         return Y, dY, Z[-N:], J[-N:], Z[rows * N : rows * N + 2 * k], J[rows * N : rows * N + 2 * k]
 
@@ -350,12 +359,11 @@ class LocalModel:
         r = OUTPUT_ROW
         if o.quantity == "peak_deflection":
             axle = o.point.split("_")[0]
-            z, y, dz, dy = (r[f"{q}_{axle}"] for q in ("z", "y", "dz", "dy"))
 
-            def deflection_gradients(samples):
-                G = row_gradients(samples)
-                return G[z] - G[y], G[dz] - G[dy]
-            return Y[z] - Y[y], Y[dz] - Y[dy], deflection_gradients
+            def at(M):
+                return suspension_deflection_rows(self.model, lambda name: M[self.row[name]])(axle)
+
+            return (*at(Y), lambda samples: at(row_gradients(samples)))
         L = self.bus.wheelbase
         w = 0.0 if o.point == "front_axle" else 1.0 if o.point == "rear_axle" else o.x_seat / L
         # A seat keeps its distance behind the front axle: its share w of the rear axle's motion

@@ -254,7 +254,7 @@ class CrossingSampler:
         values = np.empty((B.shape[1], len(self.criteria)))
         peaks = [i for i, c in enumerate(self.criteria) if c.quantity in ("peak_acceleration", "peak_deflection")]
         if peaks:
-            Y = crossing.evaluate(B, V, rows=self._peak_rows())
+            Y = crossing.evaluate(B, V, rows=self._peak_rows(crossing))
             t = crossing.times(V)
             for i in peaks:
                 f, df = self._signal(crossing, Y, self.criteria[i])
@@ -266,15 +266,15 @@ class CrossingSampler:
                 values[:, idx] = M.T
         return values
 
-    def _peak_rows(self) -> tuple:
+    def _peak_rows(self, crossing: Crossing) -> tuple:
+        """The rows the peak criteria read (a model's own deflection rows where it has them)."""
         rows = set()
         for c in self.criteria:
             if c.quantity == "peak_acceleration":
                 rows |= {"ddz_front", "ddz_rear", "jerk_front", "jerk_rear"}
             elif c.quantity == "peak_deflection":
-                axle = _AXLES[c.point]
-                rows |= {f"z_{axle}", f"y_{axle}", f"dz_{axle}", f"dy_{axle}"}
-        return tuple(sorted(rows, key=OUTPUT_ROW.get))
+                rows |= set(crossing.deflection_rows())
+        return tuple(sorted(rows, key=crossing.rows.get))
 
     @staticmethod
     def _signal(crossing: Crossing, Y, criterion: Criterion):
@@ -327,8 +327,8 @@ class CrossingSampler:
         return values, grads
 
     def _peak_gradients(self, crossing: Crossing, B, V, peaks, values, grads, seeds) -> None:
-        rows = self._peak_rows()
-        index = tuple(OUTPUT_ROW[r] for r in rows)
+        rows = self._peak_rows(crossing)
+        index = tuple(crossing.rows[r] for r in rows)
         nd, ns, chunk = len(seeds[0]), crossing.n_samples, min(GRADIENT_CHUNK, B.shape[1])
         with BUILD_LOCK:
             fn = _new_gradient_function(crossing.function, index, seeds, chunk)
@@ -341,29 +341,27 @@ class CrossingSampler:
             # + row, crossing * nz + direction), vec() being column-major.
             Y = Y.reshape(len(rows), chunk, ns)[:, : stop - start, :]
             dY = dY.reshape(ns, len(rows), chunk, nd).transpose(1, 0, 2, 3)[:, :, : stop - start, :]
-            full = np.full((len(OUTPUT_ROW), stop - start, ns), np.nan)
+            full = np.full((len(crossing.rows), stop - start, ns), np.nan)
             full[list(index)] = Y
-            dfull = np.zeros((len(OUTPUT_ROW), ns, stop - start, nd))
+            dfull = np.zeros((len(crossing.rows), ns, stop - start, nd))
             dfull[list(index)] = dY
             for i in peaks:
                 crit = self.criteria[i]
                 f, df = self._signal(crossing, full, crit)
                 values[start:stop, i] = hermite_peak(t[start:stop], f, df, crossing.runs)
-                dsignal, drate = self._signal_sensitivity(dfull, crit, crossing.wheelbase)  # (ns, n, nz)
+                dsignal, drate = self._signal_sensitivity(crossing, dfull, crit)  # (ns, n, nz)
                 for row in range(f.shape[0]):
                     grads[start + row, i, :] = _peak_gradient(t[start + row], f[row], df[row], dsignal[:, row],
                                                               drate[:, row], crossing.runs, Vc[row], seeds)
 
     @staticmethod
-    def _signal_sensitivity(dfull, criterion: Criterion, wheelbase: float):
+    def _signal_sensitivity(crossing: Crossing, dfull, criterion: Criterion):
         """Sensitivities ``(sample, crossing, direction)`` of the criterion's signal and of its rate."""
         if criterion.quantity == "peak_acceleration":
-            w = float(criterion.point) / wheelbase
+            w = float(criterion.point) / crossing.wheelbase
             return (seat_mix(dfull[OUTPUT_ROW["ddz_front"]], dfull[OUTPUT_ROW["ddz_rear"]], w),
                     seat_mix(dfull[OUTPUT_ROW["jerk_front"]], dfull[OUTPUT_ROW["jerk_rear"]], w))
-        axle = _AXLES[criterion.point]
-        return (dfull[OUTPUT_ROW[f"z_{axle}"]] - dfull[OUTPUT_ROW[f"y_{axle}"]],
-                dfull[OUTPUT_ROW[f"dz_{axle}"]] - dfull[OUTPUT_ROW[f"dy_{axle}"]])
+        return crossing.deflection(dfull, _AXLES[criterion.point])
 
     def _comfort_gradients(self, crossing: Crossing, B, V, seats, values, grads, seeds) -> None:
         nd, chunk = len(seeds[0]), min(GRADIENT_CHUNK, B.shape[1])
@@ -406,12 +404,13 @@ def _peak_gradient(t, f, df, dsignal, drate, runs, speed: float, seeds) -> np.nd
     """
     dv = np.array(seeds[-1], dtype=float)
     best, grad = -1.0, np.zeros(dsignal.shape[-1])
-    i_max = int(np.argmax(np.abs(f)))
-    for run in runs:
+    # The largest sample, and its twin where it sits on a phase boundary (the last sample of a phase
+    # is the first of the next): the refined peak may lie on either side.
+    top = np.flatnonzero(np.abs(f) >= np.abs(f).max() * (1 - 1e-12))
+    for run, i_max in ((run, int(i)) for run in runs for i in top if run.start <= i < run.stop):
         lo, hi = run.start, run.stop
-        if not lo <= i_max < hi:
-            continue
-        best, grad = abs(f[i_max]), np.sign(f[i_max]) * dsignal[i_max]
+        if abs(f[i_max]) > best:
+            best, grad = abs(f[i_max]), np.sign(f[i_max]) * dsignal[i_max]
         for a in (i_max - 1, i_max):
             if a < lo or a + 1 >= hi:
                 continue
