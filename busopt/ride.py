@@ -26,7 +26,6 @@ import dataclasses
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .bus import Bus, ParameterError
 from .comfort import COMFORT_BANDS, ComfortCriterion, comfort_label
@@ -167,6 +166,8 @@ def criterion_curve(bus: Bus, road: Iso8608Road, seats, metric: str = "weighted_
 def _bands(curve, speeds: np.ndarray, values: np.ndarray, limit: float, tolerance: float) -> list:
     """Comfortable bands ``[lo, hi]`` [m/s] of ``curve <= limit``, edges by Brent to ``tolerance``
     or 1e-9 m/s, whichever is finer (an evaluation costs ~1 ms: the edge is as exact as the curve)."""
+    from scipy.optimize import brentq  # here: scipy.optimize costs ~1 s to import, every command paid it
+
     ok = values <= limit
     edges = [brentq(lambda v: curve(v) - limit, speeds[i], speeds[i + 1], xtol=min(tolerance, 1e-9))
              for i in np.flatnonzero(ok[:-1] != ok[1:])]

@@ -33,7 +33,6 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from scipy.special import lambertw
 
 from .bus import Bus, ParameterError
 from .models import get_model
@@ -169,6 +168,8 @@ class FrequencyGrid:
     def over(cls, band: tuple, points: int = DEFAULT_FREQUENCIES) -> "FrequencyGrid":
         if isinstance(points, bool) or not isinstance(points, int) or points < 3 or points % 2 == 0:
             raise ParameterError(f"ride.frequencies = {points!r} must be an odd whole number >= 3")
+        from scipy.special import lambertw  # here: its import costs ~0.15 s, every command paid it
+
         lo, hi = band
         k = GRID_KNEE
         s = np.linspace(math.log(lo) + lo / k, math.log(hi) + hi / k, points)

@@ -11,6 +11,7 @@ import os
 import re
 import signal
 import stat
+import subprocess
 import sys
 from pathlib import Path
 
@@ -174,3 +175,15 @@ def test_no_comfortable_speed_is_a_result_written_in_full(tmp_path):
     assert result == json.loads(proc.stdout)
     assert result["success"] is False and result["roads"][0]["recommended_limit"] is None
     assert {"speed_limits.json", "speed_limits.md", "speed_limits.png"} <= {p.name for p in out.iterdir()}
+
+
+def test_the_command_line_starts_without_the_heavy_optional_imports():
+    """Every CLI test and every user's command pays the start-up: importing the CLI must not pull
+    in scipy.optimize (~1 s: it once came in through busopt.ride's brentq and cost 1.2 of 2.3 s),
+    matplotlib, dask or pyarrow; they are imported where they are used."""
+    code = ("import sys, busopt.cli; "
+            "print(sorted({m.split('.')[0] for m in sys.modules} & {'scipy', 'matplotlib', 'dask', 'pyarrow'}))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])})
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"
