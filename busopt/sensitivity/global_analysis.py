@@ -400,7 +400,7 @@ def poincare_constants(bounds, distributions=None) -> np.ndarray:
 
 def _sample_points(box: np.ndarray, distributions, n: int, seed: int) -> np.ndarray:
     """``n`` scrambled-Sobol points of the input distributions (inverse CDF of each marginal)."""
-    from scipy.stats import qmc  # scipy comes with SALib
+    from scipy.stats import qmc  # here: scipy.stats is slow to import
 
     U = qmc.Sobol(box.shape[0], scramble=True, seed=seed).random(n)
     X = np.empty_like(U)
