@@ -24,7 +24,7 @@ import numpy as np
 from .bus import Bus, ParameterError
 from .crossing import (  # noqa: F401  (the engine's names, importable from here as before)
     INTEGRAL_NAMES, N_FILTER_STATES, OUTPUT_ROW, WEIGHTED_OUTPUT_ROW, crossing_function, evaluate,
-    model_output_row, seat_integrals, weighted_crossing_function,
+    model_output_row, seat_integrals, suspension_deflection_rows, weighted_crossing_function,
 )
 from .models import check_dampers, contact_length, get_model, parameter_vector
 from .models.common import seat_mix
@@ -40,8 +40,7 @@ from .phases import (  # noqa: F401
 )
 from .peaks import hermite_peak  # noqa: F401  (importable from here as before)
 from .road import Route, as_route
-from .tyres import (contact_switches, kinked_peak, suspension_deflection, tyre_metrics, tyres_from_rows,
-                    wheels_from_rows)
+from .tyres import contact_switches, kinked_peak, tyre_metrics, tyres_from_rows, wheels_from_rows
 from .validation import check_on_body
 from .validity import check_speed, response_warnings, road_warnings
 
@@ -438,7 +437,7 @@ def _output_row(Y, name: str) -> np.ndarray:
     return Y[WEIGHTED_OUTPUT_ROW[name]]
 
 
-def _axle_series(Y, integrals: dict, model_rows: dict, which: str, x_seat: float, pair: str) -> PointSeries:
+def _axle_series(Y, integrals: dict, model: str, model_rows: dict, which: str, x_seat: float, pair: str) -> PointSeries:
     """The :class:`PointSeries` of the ``which`` (``front``/``rear``) axle at ``x_seat`` [m] from
     the output rows (``model_rows``: the model's own, :func:`busopt.crossing.model_output_row`);
     its integrals are the axle's own (``pair`` ``ff`` or ``rr``) when the crossing carried the
@@ -448,7 +447,8 @@ def _axle_series(Y, integrals: dict, model_rows: dict, which: str, x_seat: float
     row = lambda name: _output_row(Y, name)  # noqa: E731
     weighted = lambda name: _output_row(Y, name) if comfort else None  # noqa: E731
     z, dz = row(f"z_{which}"), row(f"dz_{which}")
-    susp, susp_rate = suspension_deflection(Y, model_rows, which, z, dz, row(f"y_{which}"), row(f"dy_{which}"))
+    any_row = lambda name: Y[model_rows[name]] if name in model_rows else row(name)  # noqa: E731
+    susp, susp_rate = suspension_deflection_rows(model, any_row)(which)
     extra = {}
     if comfort:
         extra = {f"{k}_integral": integrals[f"{k}_{pair}"] for k in ("a2", "aw2", "awf2")}
@@ -473,8 +473,8 @@ def _crossing_result(L: float, route: Route, speed: float, model: str, phases, Y
     the axle points (no seats, no warnings yet)."""
     x, phase, phase_index = sample_grid(tuple((p.label, p.x_start, p.x_end, p.n_samples) for p in phases))
     model_rows = model_output_row(model, bool(integrals))
-    front = _axle_series(Y, integrals, model_rows, "front", 0.0, "ff")
-    rear = _axle_series(Y, integrals, model_rows, "rear", L, "rr")
+    front = _axle_series(Y, integrals, model, model_rows, "front", 0.0, "ff")
+    rear = _axle_series(Y, integrals, model, model_rows, "rear", L, "rr")
     result = SimulationResult(
         model=model,
         speed=float(speed),

@@ -17,11 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .models.common import deflection
 from .peaks import hermite_peak
 
 __all__ = ["TyreSeries", "TYRE_METRIC_KEYS", "airborne_intervals", "tyre_metrics", "hermite_minimum",
-           "TYRE_UNITS", "tyre_summary", "tyres_from_rows", "wheels_from_rows", "suspension_deflection", "contact_switches", "kinked_peak"]
+           "TYRE_UNITS", "tyre_summary", "tyres_from_rows", "wheels_from_rows", "contact_switches", "kinked_peak"]
 
 _SIDES = (("front", 0), ("rear", 1))
 
@@ -268,12 +267,3 @@ def wheels_from_rows(Y: np.ndarray, rows: dict, wheelbase: float) -> dict:
             "jerk": get(f"wheel_ddz_{side}_rate"),
         }
     return points
-
-
-def suspension_deflection(Y: np.ndarray, rows: dict, side: str, z, dz, y, dy) -> tuple:
-    """The suspension deflection of an axle and its rate [m, m/s]: the model's
-    ``deflection_SIDE`` rows (body over wheel) where it has them, else ``z - y`` (body over road)."""
-    name = f"deflection_{side}"
-    if name in rows:
-        return Y[rows[name]], Y[rows[f"{name}_rate"]]
-    return deflection(z, y), deflection(dz, dy)
