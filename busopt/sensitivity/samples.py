@@ -44,6 +44,7 @@ from ..road import as_route
 from ..simulate import seat_name
 from ..speed_limit import road_names
 from ..validation import check_on_body
+from .local import peak_with_gradient
 
 __all__ = ["QUANTITIES", "Criterion", "default_criteria", "CrossingSampler"]
 
@@ -352,7 +353,7 @@ class CrossingSampler:
                 dsignal, drate = self._signal_sensitivity(crossing, dfull, crit)  # (ns, n, nz)
                 for row in range(f.shape[0]):
                     grads[start + row, i, :] = _peak_gradient(t[start + row], f[row], df[row], dsignal[:, row],
-                                                              drate[:, row], crossing.runs, Vc[row], seeds)
+                                                              drate[:, row], crossing.runs, Vc[row], seeds[-1])
 
     @staticmethod
     def _signal_sensitivity(crossing: Crossing, dfull, criterion: Criterion):
@@ -389,41 +390,9 @@ def _padded(B, V, n: int):
     return np.concatenate([B, np.repeat(B[:, -1:], extra, axis=1)], axis=1), np.concatenate([V, np.repeat(V[-1:], extra)])
 
 
-def _cubic(f0, f1, m0, m1, s):
-    """The cubic Hermite interpolant on ``s in [0, 1]`` and its four basis weights."""
-    weights = np.array([(2 * s - 3) * s * s + 1, ((s - 2) * s + 1) * s, (3 - 2 * s) * s * s, (s - 1) * s * s])
-    return weights @ np.array([f0, m0, f1, m1]), weights
-
-
-def _peak_gradient(t, f, df, dsignal, drate, runs, speed: float, seeds) -> np.ndarray:
-    """Gradient of the refined peak ``max |H(s)|`` of one crossing (:func:`busopt.peaks.hermite_peak`).
-
-    Envelope theorem: the derivative of the maximum is that of the interpolant at its arg-max
-    ``s*``, ``sign H(s*) sum_k w_k(s*) d(f0, m0, f1, m1)/dz`` with ``m = rate h``. The sample spacing
-    ``h = dx / v`` depends on the speed, the last row of the directions ``seeds``: ``dh/dv = -h / v``.
-    """
-    dv = np.array(seeds[-1], dtype=float)
-    best, grad = -1.0, np.zeros(dsignal.shape[-1])
-    # The largest sample, and its twin where it sits on a phase boundary (the last sample of a phase
-    # is the first of the next): the refined peak may lie on either side.
-    top = np.flatnonzero(np.abs(f) >= np.abs(f).max() * (1 - 1e-12))
-    for run, i_max in ((run, int(i)) for run in runs for i in top if run.start <= i < run.stop):
-        lo, hi = run.start, run.stop
-        if abs(f[i_max]) > best:
-            best, grad = abs(f[i_max]), np.sign(f[i_max]) * dsignal[i_max]
-        for a in (i_max - 1, i_max):
-            if a < lo or a + 1 >= hi:
-                continue
-            h = t[a + 1] - t[a]
-            f0, f1, m0, m1 = f[a], f[a + 1], df[a] * h, df[a + 1] * h
-            ca_, cb, cc = 2 * (f0 - f1) + m0 + m1, 3 * (f1 - f0) - 2 * m0 - m1, m0
-            for s in np.roots([3 * ca_, 2 * cb, cc]) if abs(ca_) > 1e-300 else [-cc / (2 * cb)]:
-                if not (np.isreal(s) and 0 < s.real < 1):
-                    continue
-                value, w = _cubic(f0, f1, m0, m1, s.real)
-                if abs(value) > best:
-                    dh = -h / speed * dv
-                    dm0, dm1 = drate[a] * h + df[a] * dh, drate[a + 1] * h + df[a + 1] * dh
-                    best = abs(value)
-                    grad = np.sign(value) * (w[0] * dsignal[a] + w[1] * dm0 + w[2] * dsignal[a + 1] + w[3] * dm1)
-    return grad
+def _peak_gradient(t, f, df, dsignal, drate, runs, speed: float, speed_seed) -> np.ndarray:
+    """Gradient of the refined peak ``max |H(s)|`` of one crossing along the seeds' directions:
+    :func:`busopt.sensitivity.local.peak_with_gradient` (envelope theorem) with sample times
+    ``t = x / v`` whose derivatives come from the speed's row of the seeds, ``speed_seed``."""
+    dt = -np.outer(t, np.asarray(speed_seed, dtype=float)) / speed
+    return peak_with_gradient(t, dt, f, df, lambda k: (dsignal[k], drate[k]), runs).gradient
