@@ -84,3 +84,20 @@ def test_the_command_writes_the_post_optimal_section_of_its_optimize_problem(tmp
             assert got["derivatives"][output][name] == pytest.approx(value, rel=1e-6, abs=1e-12)
     md = (tmp_path / "out" / "sensitivity.md").read_text()
     assert "## Post-optimal sensitivity of the design" in md and "global" not in data
+
+
+def test_tornado_note_measures_departures_against_the_widest_bar_of_the_chart():
+    """A parameter with almost no effect departs from its linear prediction by many times its own
+    tiny span; the note measures every departure against the widest bar of the same criterion."""
+    from busopt.sensitivity.report import _tornado_note
+
+    def bar(parameter, lo, hi, lin_lo, lin_hi, output="rear_axle"):
+        return {"road": "hump", "speed": 5.0, "output": output, "quantity": "peak_deflection", "parameter": parameter,
+                "value_low": lo, "value_high": hi, "linear_low": lin_lo, "linear_high": lin_hi}
+
+    data = {"settings": {"swing": 0.1}, "tornado": [
+        bar("mass", 0.9, 1.1, 0.9, 1.1),                 # span 0.2, exactly linear
+        bar("cg", 1.0, 1.001, 1.0, 1.011),               # span 0.001, departs by 0.01 = 5 % of 0.2
+        bar("mass", 2.0, 2.0, 2.0, 2.0, "front_axle"),   # another chart: flat and linear
+    ]}
+    assert "5.0% of the widest swing" in _tornado_note(data)

@@ -107,12 +107,18 @@ def post_optimal_sections(section: dict) -> list:
 
 
 def _tornado_note(data: dict) -> str:
-    worst = 0.0
+    """The swing, and how far the re-simulation departs from the linear prediction, measured against
+    the widest bar of the same chart (a criterion at a scenario): against a bar's own span a
+    parameter with almost no effect read as an 800 % departure."""
+    chart = lambda b: (b["road"], b["speed"], b["output"], b["quantity"])  # noqa: E731
+    widest = {}
     for b in data["tornado"]:
-        span = max(abs(b["value_high"] - b["value_low"]), 1e-300)
-        worst = max(worst, abs((b["value_high"] - b["linear_high"]) / span), abs((b["value_low"] - b["linear_low"]) / span))
+        widest[chart(b)] = max(widest.get(chart(b), 1e-300), abs(b["value_high"] - b["value_low"]))
+    worst = max((max(abs(b["value_high"] - b["linear_high"]), abs(b["value_low"] - b["linear_low"])) / widest[chart(b)]
+                 for b in data["tornado"]), default=0.0)
     return (f"Swing: +-{data['settings']['swing']:.0%} of each parameter (or its configured range). The largest "
-            f"departure of the re-simulation from the linear prediction is {worst:.1%} of the swing's span.")
+            f"departure of the re-simulation from the linear prediction is {worst:.1%} of the widest swing of "
+            "its criterion: where it is large, a peak changed place or the criterion is not monotone over the swing.")
 
 
 def to_markdown(title: str, sections) -> str:
