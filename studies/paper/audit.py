@@ -31,8 +31,11 @@ from busopt.loads import unloading_accelerations
 
 from .closed_form import paper_closed_form_condition, paper_omega
 from .compute import bus_of, dampers_of, paper_model_frequency, road_of, spec_by_key
+from .consistent import NAME as CONSISTENT
 from .fit import FitSpec, verify
 from .models import RoadParameters, damped, simulate_model, simulated_peaks
+from .outcomes import case_outcomes, crossing, groups_outcome, trend
+from .robustness import elasticity_section, map_cases, map_section
 from .settings import StudySettings
 from .values import paper_values, table_entries
 
@@ -199,43 +202,91 @@ def derivation_section(bus: Bus, sets: dict) -> dict:
     return out
 
 
-def seats_section(bus: Bus, sets: dict, settings: StudySettings) -> dict:
-    """ISO 2631-1 a_w, VDV and MTVV at the body's ends and axles, damped halfcar on the fitted road.
+def consistent_section(bus: Bus, sets: dict, settings: StudySettings) -> dict:
+    """The printed Eq. 11 beside the consistent one (:mod:`.consistent`), same road, same crossings.
 
-    Seats at the front end, the front axle, mid-wheelbase, the rear axle and the rear end [m behind
-    the front axle]; the whole crossing with the study's tail. Returns the rows and, per metric, whether
-    the rearmost seat is worse than the foremost at every one of the paper's speeds.
+    Per set (nominal what-if, fitted) and paper speed: both models' peaks per road condition and
+    their ratio printed/consistent; the speed of the largest condition II net displacement over the
+    study's sweep for both (their common ω puts the resonance at the same speed).
     """
-    from busopt.comfort import comfort_metrics
-    from busopt.simulate import simulate
+    pv = paper_values()
+    qs = ("net_front_cm", "net_rear_cm", "absacc_front", "absacc_rear")
+    out = {}
+    for name in ("nominal", "fit"):
+        ps = sets[name]
+        road = road_of(ps)
+        b = bus_of(bus, ps["k"], ps["k"])
+        rows = []
+        for v in pv["speeds"]["values"]:
+            pk = {m: simulated_peaks(simulate_model(m, b, road, v, options=settings.options), road) for m in ("paper", CONSISTENT)}
+            for cond in ("I", "II", "III"):
+                rows.append({"v": v, "condition": cond, "printed": {q: pk["paper"][cond][q] for q in qs},
+                             "consistent": {q: pk[CONSISTENT][cond][q] for q in qs},
+                             "ratio": {q: pk["paper"][cond][q] / pk[CONSISTENT][cond][q] for q in qs}})
+        sweep = {}
+        for m in ("paper", CONSISTENT):
+            net = [max(simulated_peaks(simulate_model(m, b, road, float(v), options=settings.options), road, windows=("II",))
+                       ["II"][q] for q in ("net_front_cm", "net_rear_cm")) for v in settings.sweep]
+            sweep[m] = {"II_net_cm": net, "argmax_II_net": float(settings.sweep[int(np.argmax(net))])}
+        out[name] = {"rows": rows, "omega": paper_model_frequency(b), "sweep": sweep}
+    return {"sets": out, "speeds": list(settings.sweep), "models": {"printed": "paper", "consistent": CONSISTENT}}
+
+
+def consistent_changes(claims: dict) -> list[dict]:
+    """Per claim and road: the outcome under the printed Eq. 11 and under the consistent one."""
+    out = []
+    for c in claims["claims"]:
+        by = {r["case"]: r["outcome"] for r in c["cases"]}
+        for key, outcome in by.items():
+            road, _, variant = key.partition(" | ")
+            if variant != "paper ODE (Eq. 11)":
+                continue
+            other = by.get(f"{road} | Eq. 11, consistent forcing")
+            out.append({"claim": c["id"], "road": road, "printed": outcome, "consistent": other,
+                        "changed": other != outcome})
+    return out
+
+
+def seats_section(bus: Bus, sets: dict, settings: StudySettings) -> dict:
+    """ISO 2631-1 a_w, VDV and MTVV at every seat row, damped halfcar on the fitted road, medium springs.
+
+    busopt's seat selection (:func:`busopt.seats.comfort_report`): its default rows from the front to
+    the rear end of the body, the whole crossing with the study's tail, at the paper's speeds. Returns
+    one row per speed and seat row and, per metric, whether the rear third of the rows is worse than
+    the front third (busopt's rule, :func:`busopt.comfort.seat_verdict`) at every speed (``holds``),
+    at none (``fails``) or at some (``depends``).
+    """
+    from busopt.seats import comfort_report
 
     pv = paper_values()
-    road = road_of(sets["fit"])
     c_front, c_rear = dampers_of(bus, settings)
     b = bus_of(bus, bus.k_front, bus.k_rear).replace(c_front=c_front, c_rear=c_rear)
-    xs = (-bus.front_overhang, 0.0, bus.wheelbase / 2, bus.wheelbase, bus.wheelbase + bus.rear_overhang)
-    rows = []
-    for v in pv["speeds"]["values"]:
-        res = simulate(b, road.route(), v, seats=xs, model="halfcar", tail=settings.tail, options=settings.options,
-                       comfort=True)
-        for x in xs:
-            m = comfort_metrics(res, x)
-            rows.append({"v": v, "x_seat": x, "a_w": m["weighted_rms"], "vdv": m["vdv"], "mtvv": m["mtvv"],
-                         "peak_weighted": m["peak_weighted_acceleration"]})
+    report = comfort_report(b, road_of(sets["fit"]).route(), pv["speeds"]["values"], model="halfcar", tail=settings.tail,
+                            options=settings.options)
+    rows = [{"v": run.speed, "seat": name, "x_seat": s["x_seat"], "a_w": s["all"]["weighted_rms"], "vdv": s["all"]["vdv"],
+             "mtvv": s["all"]["mtvv"], "peak_weighted": s["all"]["peak_weighted_acceleration"],
+             "peak": s["all"]["peak_acceleration"]} for run in report.runs for name, s in run.seats.items()]
+    verdict = report.rear_seats
     rear_worse = {}
-    for key in ("a_w", "vdv", "mtvv"):
-        flags = [next(r[key] for r in rows if r["v"] == v and r["x_seat"] == xs[-1])
-                 > next(r[key] for r in rows if r["v"] == v and r["x_seat"] == xs[0]) for v in pv["speeds"]["values"]]
-        rear_worse[key] = "holds" if all(flags) else ("fails" if not any(flags) else "depends")
-    return {"seats": list(xs), "rows": rows, "rear_worse": rear_worse,
-            "units": {"x_seat": "m", "a_w": "m/s^2", "vdv": "m/s^1.75", "mtvv": "m/s^2", "peak_weighted": "m/s^2"}}
+    for key, metric in (("a_w", "weighted_rms"), ("vdv", "vdv"), ("mtvv", "mtvv")):
+        flags = [e[metric]["verdict"] for e in verdict["per_speed"]]
+        rear_worse[key] = ("holds" if all(f == "holds" for f in flags)
+                           else "fails" if not any(f == "holds" for f in flags) else "depends")
+    ratios = {key: [e[metric]["ratio"] for e in verdict["per_speed"]]
+              for key, metric in (("a_w", "weighted_rms"), ("vdv", "vdv"), ("mtvv", "mtvv"))}
+    return {"seats": list(report.seat_rows["positions"]), "names": list(report.seat_rows["names"]),
+            "pitch": report.seat_rows["pitch"], "front_rows": verdict["front_rows"], "rear_rows": verdict["rear_rows"],
+            "rows": rows, "rear_worse": rear_worse, "rear_over_front": ratios, "speeds": list(pv["speeds"]["values"]),
+            "units": {"x_seat": "m", "a_w": "m/s^2", "vdv": "m/s^1.75", "mtvv": "m/s^2", "peak_weighted": "m/s^2",
+                      "peak": "m/s^2"}}
 
 
 # -- cases: crossings over the plausible range -------------------------------------------------------
 
 
 def _roads(bus: Bus, sets: dict, fits: dict, settings: StudySettings) -> dict:
-    """Road variants: fitted, the other section length, s ± ``settings.s_perturbation``, nominal.
+    """Road variants: fitted, the other section length, nominal (the wavelength is varied on the
+    verdict map, :mod:`.robustness`).
 
     Each with the printed tables' RMS under the headline reading (reachable cells) and whether it is
     plausible (RMS within ``settings.plausible_rms_factor`` of the fit's).
@@ -245,12 +296,9 @@ def _roads(bus: Bus, sets: dict, fits: dict, settings: StudySettings) -> dict:
     reach = set(head["fit_reachable"]["cells"])
     entries = [e for e in table_entries() if e.key in reach]
     other_p = next(p for p in (2, 4) if p != fit["periods"])
-    d = settings.s_perturbation
     variants = {
         "fit": (fit["s"], fit["k"], fit["periods"], "fitted s, k and section length"),
         f"fit P={other_p}": (fit["s"], fit["k"], other_p, f"fitted s, k; {other_p} waves"),
-        "fit s-": (fit["s"] * (1 - d), fit["k"], fit["periods"], "fitted k; s lowered"),
-        "fit s+": (fit["s"] * (1 + d), fit["k"], fit["periods"], "fitted k; s raised"),
         "nominal": (sets["nominal"]["s"], sets["nominal"]["k"], sets["nominal"]["periods"], "what-if: s chosen to resonate at 8 m/s"),
     }
     out = {}
@@ -265,38 +313,16 @@ def _roads(bus: Bus, sets: dict, fits: dict, settings: StudySettings) -> dict:
 
 def _variants(bus: Bus, settings: StudySettings) -> list[tuple]:
     """(label, model, bus, damping) of the model variants; damping ``None`` (undamped), a fixed pair
-    [N s/m], or a damping ratio applied per group (``("zeta", ζ)``)."""
+    [N s/m], or a damping ratio applied per group (``("zeta", ζ)``). The damped halfcar's other
+    damping ratios, pitch inertias and geometry reading are rows of the verdict map
+    (:mod:`.robustness`), not cases here."""
     alt = bus.replace(cg_to_front_axle=bus.cg_to_rear_axle, cg_to_rear_axle=bus.cg_to_front_axle)
     fixed = dampers_of(bus, settings)
-    out = [("paper ODE (Eq. 11)", "paper", bus, None), ("halfcar, undamped", "halfcar", bus, None),
-           ("halfcar, damped", "halfcar_damped", bus, fixed)]
-    extra = [("halfcar, damped, equal ζ per group", "halfcar_damped", bus, ("zeta", settings.zeta))]
-    for z in settings.zeta_range:
-        d = damped(bus, z)
-        extra.append((f"halfcar, ζ = {z:g}", "halfcar_damped", bus, (d.c_front, d.c_rear)))
-    for f in settings.pitch_inertia_factors:
-        extra.append((f"halfcar, damped, pitch inertia x{f:g}", "halfcar_damped", bus.replace(pitch_inertia=bus.pitch_inertia * f), fixed))
-    da = damped(alt, settings.zeta)
-    extra += [("paper ODE, front wheel 1/3 from the CG", "paper", alt, None),
-              ("halfcar, damped, front wheel 1/3 from the CG", "halfcar_damped", alt, (da.c_front, da.c_rear))]
+    out = [("paper ODE (Eq. 11)", "paper", bus, None), ("Eq. 11, consistent forcing", CONSISTENT, bus, None),
+           ("halfcar, undamped", "halfcar", bus, None), ("halfcar, damped", "halfcar_damped", bus, fixed)]
+    extra = [("halfcar, damped, equal ζ per group", "halfcar_damped", bus, ("zeta", settings.zeta)),
+             ("paper ODE, front wheel 1/3 from the CG", "paper", alt, None)]
     return out, extra
-
-
-def _crossing(model, bus, k_front, k_rear, road, v, damping, settings) -> dict:
-    b = bus_of(bus, k_front, k_rear)
-    if damping is None:
-        dampers = (0.0, 0.0)
-    elif damping[0] == "zeta":
-        d = damped(b, damping[1])
-        dampers = (d.c_front, d.c_rear)
-    else:
-        dampers = damping
-    res = simulate_model(model, b, road, v, dampers=dampers, tail=settings.tail, options=settings.options)
-    pk = simulated_peaks(res, road, windows=("II", "all"))
-    a = pk["all"]
-    return {"front": a["absacc_front"], "rear": a["absacc_rear"], "worst": max(a["absacc_front"], a["absacc_rear"]),
-            "worst_net_cm": max(a["net_front_cm"], a["net_rear_cm"]),
-            "II_worst": max(pk["II"]["absacc_front"], pk["II"]["absacc_rear"])}
 
 
 def cases_section(bus: Bus, sets: dict, fits: dict, settings: StudySettings, progress) -> dict:
@@ -320,10 +346,10 @@ def cases_section(bus: Bus, sets: dict, fits: dict, settings: StudySettings, pro
         groups = {}
         vs = speeds + (near6 if road_key == "fit" else [])
         for g in pv["table6"]["groups"]:
-            groups[g["group"]] = {str(v): _crossing(model, b, g["k_front"], g["k_rear"], road, v, damping, settings) for v in vs}
+            groups[g["group"]] = {str(v): crossing(model, b, g["k_front"], g["k_rear"], road, v, damping, settings) for v in vs}
         # Eq. 11's exit-phase cycles of each group at the Table 6 speed (an integer = leaves at rest).
         cycles = {}
-        if model == "paper":
+        if model in ("paper", CONSISTENT):
             for g in pv["table6"]["groups"]:
                 w = paper_model_frequency(bus_of(b, g["k_front"], g["k_rear"]))
                 cycles[g["group"]] = w * rd["s"] * rd["periods"] / v6 / (2 * math.pi)
@@ -337,50 +363,6 @@ def cases_section(bus: Bus, sets: dict, fits: dict, settings: StudySettings, pro
 # -- claims -------------------------------------------------------------------------------------------
 
 
-def _trend(values: list[float], tol: float) -> str:
-    """``holds`` if no later value falls more than ``tol`` below an earlier one, ``fails`` if every
-    step falls, else ``depends``."""
-    v = np.asarray(values)
-    rising = all(v[j] >= v[i] * (1 - tol) for i in range(len(v)) for j in range(i + 1, len(v)))
-    return "holds" if rising else ("fails" if np.all(np.diff(v) < 0) else "depends")
-
-
-def _groups_outcome(J: dict, tol: float, want: str, best: bool) -> tuple[str, float]:
-    lo, hi = min(J, key=J.get), max(J, key=J.get)
-    spread = J[hi] / J[lo] - 1.0
-    if spread <= tol:
-        return "tie", spread
-    return ("holds" if (lo if best else hi) == want else "fails"), spread
-
-
-def _case_outcomes(case: dict, settings: StudySettings, pv: dict) -> dict:
-    """Outcome and numbers of every claim in one case."""
-    tol = settings.tolerance
-    speeds = [str(v) for v in pv["speeds"]["values"]]
-    med = case["groups"]["medium"]
-    ratios = [med[v]["rear"] / med[v]["front"] for v in speeds]
-    c1 = "holds" if min(ratios) > 1 else ("fails" if max(ratios) < 1 else "depends")
-    worst = [med[v]["worst"] for v in speeds]
-    nets = [med[v]["worst_net_cm"] for v in speeds]
-    damped_case = case["model"] == "halfcar_damped"
-    # Undamped whole-crossing peaks depend on the exit phase (jagged): C2 is judged on the
-    # envelope for Eq. 11 (its own rows) and on damped cases, not on raw undamped peaks.
-    c2 = _trend(worst, tol) if damped_case else None
-    spread_speed = max(max(worst) / min(worst), max(nets) / min(nets))
-    c2s = ("holds" if spread_speed <= settings.similar_factor else "fails") if damped_case else None
-    ii = [med[v]["II_worst"] for v in speeds]
-    res = "holds" if float(speeds[int(np.argmax(ii))]) == pv["resonance_claim"]["v"] else "fails"
-    out = {"c1": (c1, {"ratio_min": min(ratios), "ratio_max": max(ratios)}),
-           "c2": (c2, {"worst": worst}), "c2_similar": (c2s, {"max_over_min": spread_speed}),
-           "resonance": (res, {"largest_II_speed": float(speeds[int(np.argmax(ii))])})}
-    J6 = {g: d[str(pv["table6"]["v"])]["worst"] for g, d in case["groups"].items()}
-    o3, sp = _groups_outcome(J6, tol, "high", True)
-    o3l, _ = _groups_outcome(J6, tol, "low", False)
-    out["c3"] = (o3, {"J": J6, "spread": sp})
-    out["c3_low"] = (o3l, {"J": J6, "spread": sp})
-    return out
-
-
 def _envelope_cases(envelope: dict, cases: dict, pv: dict, settings: StudySettings) -> list[dict]:
     """Eq. 11's envelope as C2 cases (one per road of the envelope section)."""
     out = []
@@ -388,29 +370,32 @@ def _envelope_cases(envelope: dict, cases: dict, pv: dict, settings: StudySettin
         vals = list(e["envelope_at_paper_speeds"].values())
         out.append({"key": f"{name} | Eq. 11 envelope", "road": name, "plausible": cases["roads"][name]["plausible"],
                     "reference": False,
-                    "c2": (_trend(vals, settings.tolerance), {"worst": vals}),
+                    "c2": (trend(vals, settings.tolerance), {"worst": vals}),
                     "c2_similar": ("holds" if max(vals) / min(vals) <= settings.similar_factor else "fails",
                                    {"max_over_min": max(vals) / min(vals)})})
     return out
 
 
 def claims_section(cases: dict, envelope: dict, loads: dict, bus: Bus, settings: StudySettings,
-                   seats: dict | None = None) -> dict:
-    """One row per quoted claim: every case's outcome and the verdict (:func:`claim_verdict`)."""
+                   seats: dict | None = None, extra_cases: list | None = None) -> dict:
+    """One row per quoted claim: every case's outcome and the verdict (:func:`claim_verdict`).
+
+    ``extra_cases``: per-case records judged elsewhere (the verdict map's cells)."""
     pv = paper_values()
     per_case = []
     for case in cases["cases"]:
-        oc = _case_outcomes(case, settings, pv)
+        oc = case_outcomes(case, settings, pv)
         per_case.append({"key": case["key"], "road": case["road"], "plausible": case["plausible"],
                          "reference": case["reference"], **oc})
         if case["road"] == "fit":
             for v in cases["near_table6_speeds"]:
                 J = {g: d[str(v)]["worst"] for g, d in case["groups"].items()}
-                o, sp = _groups_outcome(J, settings.tolerance, "high", True)
-                ol, _ = _groups_outcome(J, settings.tolerance, "low", False)
+                o, sp = groups_outcome(J, settings.tolerance, "high", True)
+                ol, _ = groups_outcome(J, settings.tolerance, "low", False)
                 per_case.append({"key": f"{case['key']} | {v:g} m/s", "road": "fit", "plausible": case["plausible"],
                                  "reference": False, "c3": (o, {"J": J, "spread": sp}), "c3_low": (ol, {"J": J, "spread": sp})})
     per_case += _envelope_cases(envelope, cases, pv, settings)
+    per_case += extra_cases or []
     a_min, a_max = pv["fig2"]["a_min"], pv["fig2"]["a_max"]
     takeoff = []
     for label, (b, c) in (("paper's b, c", (bus.cg_to_front_axle, bus.cg_to_rear_axle)),
@@ -477,15 +462,21 @@ def audit_sections(tables: dict, bus: Bus, settings: StudySettings, progress) ->
     """Every audit section, from the study's earlier tables (``sets``, ``fits``, ``resonance`` ...)."""
     envelope = envelope_section(bus, tables["sets"], tables["resonance"], settings)
     cases = cases_section(bus, tables["sets"], tables["fits"], settings, progress)
-    progress("audit: ISO metrics per seat")
+    vmap = map_section(bus, tables["sets"], tables["fits"], settings, progress)
+    progress("audit: ISO metrics per seat row")
     seats = seats_section(bus, tables["sets"], settings)
+    progress("audit: Eq. 11 printed and consistent")
+    claims = claims_section(cases, envelope, tables["loads"], bus, settings, seats, map_cases(vmap))
     return {
         "envelope": envelope,
         "critique": critique_section(bus, tables["sets"], tables["comparison"], settings),
         "derivation": derivation_section(bus, tables["sets"]),
+        "consistent": {**consistent_section(bus, tables["sets"], settings), "changes": consistent_changes(claims)},
         "profile": profile_section(bus, tables["fits"], settings),
         "seats": seats,
         "cases": cases,
-        "claims": claims_section(cases, envelope, tables["loads"], bus, settings, seats),
+        "map": vmap,
+        "elasticities": elasticity_section(bus, tables["sets"], settings, vmap),
+        "claims": claims,
         "geometry": geometry_section(bus, tables.get("nlp")),
     }

@@ -19,8 +19,10 @@ CLAIM_TITLES = {
     "c3_low": "Conclusion 3: the low ratio is worst",
     "takeoff": "§2: take-off is hard to reach",
 }
-CLAIM_FIGURES = {"c1": "conclusions", "c2": "envelope", "c2_similar": "envelope", "resonance": "resonance",
-                 "c3": "groups_fit", "c3_low": "groups_fit", "takeoff": "axle_loads"}
+CLAIM_FIGURES = {"c1": ("map_c1", "conclusions"), "c2": ("map_c2", "envelope"), "c2_similar": ("map_c2", "envelope"),
+                 "resonance": ("map_resonance", "resonance"), "c3": ("map_c3", "groups_fit"),
+                 "c3_low": ("map_c3", "groups_fit"), "takeoff": ("axle_loads",)}
+PARAMETER_NAMES = {"s": "s", "zeta": "ζ", "pitch_inertia": "pitch inertia"}
 
 
 def _f(x, d: int = 2) -> str:
@@ -63,6 +65,23 @@ def _key_number(tables: dict, c: dict) -> str:
     return f"lift-off at {_f(ref['front'])} (front) and {_f(ref['rear'])} m/s² (rear)"
 
 
+def _elasticity_text(tables: dict, cid: str) -> str:
+    """The key number's elasticity to s and the first-order change of s that would reach its threshold."""
+    k = tables["audit"]["elasticities"]["keys"].get(cid)
+    if not k:
+        return ""
+    return (f"; {k['what']} {_f(k['value'])} against {_f(k['threshold'])}: elasticity to s {_f(k['s']['elasticity'])}, "
+            f"threshold {_reach(k['s']['change_to_threshold'])} in s"
+            + ("" if k["first_order_robust"] else " (a plausible change of an unknown reaches it)"))
+
+
+def _reach(change) -> str:
+    """A first-order relative change to a threshold, or 'out of reach' beyond -90 % / +900 %."""
+    if change is None or change <= -0.9 or change >= 9:
+        return "out of first-order reach"
+    return f"{_pct(change, 0)} away"
+
+
 def _sentence(tables: dict, cid: str) -> str:
     """One plain sentence per conclusion."""
     c = _claim(tables, cid)
@@ -97,18 +116,21 @@ def answers_first(doc: Document, tables: dict) -> None:
     doc.heading(1, "Answers first")
     doc.para(
         "Each claim of the paper, quoted, with a verdict over the plausible range of what the paper does not state "
-        "(road wavelength and section length within the fit's reach of the printed tables, damping ratio, pitch inertia, "
-        "equal damping per spring group, speeds near 6 m/s, and both readings of the paper's geometry). Verdicts: "
+        "(the verdict map: road wavelength over a span around the fitted one, each with its own best spring, and "
+        "section lengths of 2 to 5 waves, plausible only where the printed tables allow them; damping ratio, pitch "
+        "inertia and both readings of the paper's geometry; besides, equal damping per spring group, speeds near 6 m/s, "
+        "the printed and the consistent Eq. 11). Verdicts: "
         "**robust holds** (every plausible case), **holds** (the reference case, the damped halfcar on the fitted set, "
         "and most cases), **depends**, **fails** (no case), **untestable**. Every verdict is counted from the case table "
-        "further below, computed in this run."
+        "and the verdict map further below, computed in this run; the elasticities (busopt's exact local derivatives) "
+        "say how far the unknowns would have to move the reference case's key number to reach its threshold."
     )
     rows = []
     for c in a["claims"]:
-        fig = tables["figures"].get(CLAIM_FIGURES[c["id"]], "")
+        figs = ", ".join(f"`{tables['figures'][f]}`" for f in CLAIM_FIGURES[c["id"]] if f in tables["figures"])
         rows.append([f"{CLAIM_TITLES[c['id']]}: “{c['quote']}” ({c['where']})",
                      f"**{c['verdict']}**" + (" (fragile)" if c["fragile"] else ""),
-                     _key_number(tables, c) + "; " + _count_text(c), f"`{fig}`"])
+                     _key_number(tables, c) + _elasticity_text(tables, c["id"]) + "; " + _count_text(c), figs])
     doc.table(["claim (quoted)", "verdict", "key number", "figure"], rows, "The paper's claims (tables.json: audit.claims)")
     doc.bullets([f"**{CLAIM_TITLES[c['id']]}.** {_sentence(tables, c['id'])}" for c in a["claims"]])
     fragile = [CLAIM_TITLES[c["id"]] for c in a["claims"] if c["fragile"]]
@@ -119,8 +141,8 @@ def answers_first(doc: Document, tables: dict) -> None:
         f"{'This fast run fits only ' if st['fast'] else 'This run fits '}"
         + ", ".join(str(p) for p in sorted(set(st["periods"]))) + " wave(s) for the closed forms"
         + (" (the full run also fits the others): its fitted s, k and section length can differ from the full run's, "
-           "which is why every verdict is counted over both section lengths and s either side rather than read on "
-           "the fitted road alone." if st["fast"] else "; the fast run fits fewer, and its verdicts are counted over "
+           "which is why every verdict is counted over the verdict map (wavelengths and section lengths around "
+           "the fit) rather than read on the fitted road alone." if st["fast"] else "; the fast run fits fewer, and its verdicts are counted over "
            "the same case table.")
     )
 
@@ -173,9 +195,9 @@ def _section_fragility(doc: Document, tables: dict) -> None:
     doc.para(
         f"In the damped halfcar on the fitted set the three groups lie {_pct(ref['numbers']['spread'])} apart against the "
         f"{_pct(tables['settings']['tolerance'], 0)} tolerance of 'no difference' (outcome '{ref['outcome']}'); the case "
-        "table below repeats the comparison at speeds a quarter m/s either side, with the damping ratio equal in every "
-        "group (fixed dampers make the softer groups more damped), other damping ratios and pitch inertias, and both "
-        f"geometry readings. Conclusion 3 {_count_text(c3)}; the paper's other reading, the low ratio worst, "
+        "table below repeats the comparison at speeds a quarter m/s either side and with the damping ratio equal in every "
+        "group (fixed dampers make the softer groups more damped); the verdict map (fig_map_c3) over wavelengths, "
+        f"section lengths, other damping ratios and pitch inertias, and both geometry readings. Conclusion 3 {_count_text(c3)}; the paper's other reading, the low ratio worst, "
         f"{_count_text(_claim(tables, 'c3_low'))}."
     )
     c3nom = next((r for r in c3["cases"] if r["case"] == "nominal | halfcar, damped"), None)
@@ -278,17 +300,86 @@ def _section_profile(doc: Document, tables: dict) -> None:
 
 def _section_seats(doc: Document, tables: dict) -> None:
     s = tables["audit"]["seats"]
-    doc.heading(2, "Comfort where passengers sit (ISO frequency-weighted metrics)")
+    doc.heading(2, "Comfort where passengers sit (ISO frequency-weighted metrics per seat row)")
     doc.para(
-        "The conclusions above use unweighted peaks above the axles. Here the damped halfcar on the fitted set, medium "
-        "springs, over the whole crossing: frequency-weighted r.m.s. a_w, VDV and MTVV (`ISO 2631-1`, W_k) at the body's "
-        "front end, the front axle, mid-wheelbase, the rear axle and the rear end. Rearmost seat worse than the foremost "
-        "at every one of the paper's speeds: " + ", ".join(f"{k} {v}" for k, v in s["rear_worse"].items()) + "."
+        "The conclusions above use unweighted peaks above the axles. Here busopt's seat selection (`busopt comfort`) "
+        f"on the damped halfcar, fitted set, medium springs: {len(s['seats'])} seat rows {_f(s['pitch'])} m apart from "
+        "the front to the rear end of the body, the whole crossing, frequency-weighted r.m.s. a_w, VDV and MTVV "
+        "(`ISO 2631-1`, W_k). busopt's rule compares the rear third of the rows with the front third (worse by more "
+        "than 5 % = holds): " + ", ".join(
+            f"{k} {v} (rear/front " + " / ".join(_f(x) for x in s["rear_over_front"][k]) + " at "
+            + " / ".join(f"{v_:g}" for v_ in s["speeds"]) + " m/s)" for k, v in s["rear_worse"].items()) + "."
     )
-    rows = [[f"{r['v']:g}", f"{r['x_seat']:g}", _f(r["a_w"], 4), _f(r["vdv"], 4), _f(r["mtvv"], 4), _f(r["peak_weighted"], 4)]
-            for r in s["rows"]]
-    doc.table(["v [m/s]", "seat [m behind the front axle]", "a_w [m/s²]", "VDV [m/s^1.75]", "MTVV [m/s²]",
-               "peak weighted |a| [m/s²]"], rows, "Per-seat ISO metrics (audit.seats)")
+    speeds = s["speeds"]
+    by = {(r["seat"], r["v"]): r for r in s["rows"]}
+    rows = [[f"{x:g}"] + [_f(by[(n, v)][m], 3) for m in ("a_w", "vdv", "mtvv") for v in speeds]
+            for n, x in zip(s["names"], s["seats"])]
+    doc.table(["seat row [m behind the front axle]"] + [f"{m} at {v:g} m/s" for m in ("a_w [m/s²]", "VDV [m/s^1.75]", "MTVV [m/s²]")
+                                                        for v in speeds], rows, "Per-seat-row ISO 2631-1 metrics (audit.seats)")
+
+
+def _section_consistent(doc: Document, tables: dict) -> None:
+    c = tables["audit"]["consistent"]
+    doc.heading(2, "The consistent Eq. 11 simulated beside the printed one")
+    doc.para(
+        "busopt's `paper` model with the forcing −m c (c ÿ_A + b ÿ_B)/(b + c) in place of the printed −m (b² + c²)/(b + c) ÿ_A "
+        "(study model `paper_consistent`: the printed model's equations plus the forcing difference, one copy of the "
+        "physics). Same ω: " + "; ".join(f"{_f(d['omega'], 3)} rad/s on the {n} set, largest condition II net "
+        f"displacement of the sweep at {d['sweep']['paper']['argmax_II_net']:g} m/s printed and "
+        f"{d['sweep']['paper_consistent']['argmax_II_net']:g} m/s consistent" for n, d in c["sets"].items())
+        + ". The amplitudes differ: in condition I every peak of the printed model is the derived factor too large, "
+        "in conditions II and III by a speed-dependent factor."
+    )
+    for name, d in c["sets"].items():
+        rows = [[f"{r['v']:g}", r["condition"]] + [f"{_f(r['printed'][q])} / {_f(r['consistent'][q])} ({_f(r['ratio'][q])})"
+                                                   for q in ("net_front_cm", "net_rear_cm", "absacc_front", "absacc_rear")]
+                for r in d["rows"]]
+        doc.table(["v [m/s]", "condition", "δ_A [cm]", "δ_B [cm]", "|a| front [m/s²]", "|a| rear [m/s²]"], rows,
+                  f"printed / consistent (ratio), {name} set (audit.consistent)")
+    rows = [[CLAIM_TITLES[r["claim"]], r["road"], r["printed"], r["consistent"] or "–", "yes" if r["changed"] else "no"]
+            for r in c["changes"]]
+    doc.table(["claim", "road", "printed Eq. 11", "consistent Eq. 11", "changed"], rows,
+              "Which outcomes change with the consistent forcing (from the case table)")
+
+
+def _section_map(doc: Document, tables: dict) -> None:
+    a = tables["audit"]
+    m, el = a["map"], a["elasticities"]
+    doc.heading(2, "Verdict maps over the paper's unknowns, and elasticities")
+    ps = m["plausible_s"]
+    doc.para(
+        f"The damped halfcar on {len(m['wavelengths'])} wavelengths from {_f(m['wavelengths'][0], 1)} to "
+        f"{_f(m['wavelengths'][-1], 1)} m, each with the spring that fits the printed tables best on that road and section "
+        "length (its RMS decides whether the road is plausible), times rows of 2–5 waves, the other damping ratios, "
+        "pitch inertias and the reading \"front wheel 1/3 from the CG\" (whose closed forms give rear/front = 1/2, against "
+        "the tables' 2: ruled out by the tables). "
+        + (f"Plausible wavelengths on the map: {_f(ps[0], 1)}–{_f(ps[1], 1)} m. " if ps else "No wavelength of the map is plausible. ")
+        + "Every cell is a case of the claims table. Odd wave counts are not the paper's 2n; they show whether the "
+        "section length matters between its values."
+    )
+    for fid in ("map_c1", "map_c2", "map_resonance", "map_c3"):
+        if fid in tables["figures"]:
+            doc.figure(tables["figures"][fid], f"Verdict map ({fid.split('_', 1)[1]})")
+    sp = el["spans"]
+    doc.para(
+        "Elasticities d ln(key number)/d ln(parameter) in the reference case (fitted road, damped halfcar), from busopt's "
+        "forward sensitivities (`busopt.sensitivity.LocalModel`); 'to threshold' is the first-order relative change of the "
+        "parameter that would bring the key number to its verdict's threshold, against the plausible span "
+        + ", ".join(f"{PARAMETER_NAMES[p]} {_pct(v[0], 0)} to {_pct(v[1], 0)}" for p, v in sp.items() if v)
+        + f". Check: {el['check']['what']} {_f(el['check']['forward_sensitivity'], 4)} by forward sensitivities, "
+        f"{_f(el['check']['central_difference'], 4)} by a central difference of two crossings."
+    )
+    rows = []
+    for cid, k in el["keys"].items():
+        cells = []
+        for p in ("s", "zeta", "pitch_inertia"):
+            ch = k[p]["change_to_threshold"]
+            cells.append(f"{_f(k[p]['elasticity'], 3)} / {_reach(ch)}")
+        rows.append([CLAIM_TITLES[cid], k["what"], _f(k["value"], 3), _f(k["threshold"], 3)] + cells
+                    + ["yes" if k["first_order_robust"] else "no"])
+    doc.table(["claim", "key number", "value", "threshold"] + [f"{PARAMETER_NAMES[p]}: elasticity / to threshold"
+                                                              for p in ("s", "zeta", "pitch_inertia")]
+              + ["threshold outside every plausible span"], rows, "Elasticities of the key numbers (audit.elasticities)")
 
 
 def _section_geometry(doc: Document, tables: dict) -> None:
@@ -311,7 +402,9 @@ def audit_details(doc: Document, tables: dict) -> None:
     _section_fragility(doc, tables)
     _section_critique(doc, tables)
     _section_derivation(doc, tables)
+    _section_consistent(doc, tables)
     _section_cases(doc, tables)
+    _section_map(doc, tables)
     _section_profile(doc, tables)
     _section_seats(doc, tables)
     _section_geometry(doc, tables)

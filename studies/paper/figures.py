@@ -18,6 +18,7 @@ from .closed_form import paper_closed_form
 from busopt.plotting import MIN_DPI, plot_axle_loads, save_figure
 
 from .compute import SIM_MODELS, bus_of, road_of, spec_by_key
+from .figures_audit import draw_verdict_maps
 from .models import CONDITIONS, MODEL_LABELS, net_acceleration_series, simulate_model
 from .values import paper_values
 
@@ -353,6 +354,7 @@ def draw_figures(tables: dict, crossings: dict, bus: Bus, folder: Path) -> dict:
         out[f"groups_{name}"] = fig_groups(tables, crossings, name, folder / f"fig_groups_{name}.png", dpi).name
     out["conclusions"] = fig_conclusions(tables, folder / "fig_conclusions.png", dpi).name
     out["envelope"] = fig_envelope(tables, folder / "fig_envelope.png", dpi).name
+    out.update(draw_verdict_maps(tables, folder, dpi))
     for name in tables["design"]:
         out[f"design_{name}"] = fig_design(tables, name, folder / f"fig_design_{name}.png", dpi).name
     return out

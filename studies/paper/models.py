@@ -7,6 +7,8 @@ The study sets four evaluations of the same bus and road side by side:
 ``paper``
     busopt's CVODES solution of the paper's ODE (Eq. 11, with Eq. 13 for the rear), with continuity
     of the state across the road conditions.
+``paper_consistent``
+    The same ODE with the forcing the paper's own Eqs. 8–10 and 13 give (:mod:`.consistent`).
 ``halfcar``
     Heave and pitch with the preset's pitch inertia, no dampers.
 ``halfcar_damped``
@@ -37,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from busopt.bus import Bus
+from . import consistent
 from .closed_form import paper_peak_table
 from busopt.road import CosineSection, Route
 from busopt.simulate import PointSeries, SimulationResult, SolverOptions, simulate
@@ -59,6 +62,7 @@ PEAK_QUANTITIES = ("net_front_cm", "net_rear_cm", "netacc_front", "netacc_rear",
 MODEL_LABELS = {
     "closed_form": "printed closed forms (Eqs. 16, 21, 26)",
     "paper": "paper ODE (printed Eq. 11) by CVODES",
+    "paper_consistent": "Eq. 11 with the forcing of the paper's Eqs. 8-10, 13, by CVODES",
     "halfcar": "halfcar, undamped",
     "halfcar_damped": "halfcar, damped",
 }
@@ -181,14 +185,19 @@ def simulate_model(
     model: str, bus: Bus, road: RoadParameters, v: float, *, dampers: tuple = (0.0, 0.0), tail: float = 0.0,
     seats=(), options: SolverOptions = SolverOptions(),
 ) -> SimulationResult:
-    """One crossing with a study model name (``paper``, ``halfcar``, ``halfcar_damped``)."""
+    """One crossing with a study model name (``paper``, ``paper_consistent``, ``halfcar``, ``halfcar_damped``)."""
     if model == "halfcar_damped":
         return simulate(bus.replace(c_front=dampers[0], c_rear=dampers[1]), road.route(), v, seats=seats, model="halfcar",
                         tail=tail, options=options)
     if model in ("paper", "halfcar"):
         return simulate(bus.replace(c_front=0.0, c_rear=0.0), road.route(), v, seats=seats, model=model,
                         tail=tail, options=options)
-    raise ValueError(f"unknown study model {model!r}; allowed values are paper, halfcar, halfcar_damped")
+    if model == consistent.NAME:
+        with consistent.registered():
+            return simulate(bus.replace(c_front=0.0, c_rear=0.0), road.route(), v, seats=seats, model=model,
+                            tail=tail, options=options)
+    raise ValueError(f"unknown study model {model!r}; allowed values are paper, {consistent.NAME}, halfcar, "
+                     "halfcar_damped")
 
 
 def model_peaks(model: str, bus: Bus, road: RoadParameters, v: float, *, dampers: tuple = (0.0, 0.0),

@@ -65,8 +65,6 @@ class StudySettings:
         IPOPT iteration cap.
     design_k : tuple of float
         Stiffness axis of the brute-force (k_front, k_rear) grid [N/m].
-    s_perturbation : float
-        Relative change of the fitted s in the audit's road variants (s ± this fraction).
     speed_perturbation : float
         Speed change [m/s] around the Table 6 speed at which Conclusion 3 is judged again.
     plausible_rms_factor : float
@@ -78,6 +76,13 @@ class StudySettings:
         Damping ratios tried besides ``zeta``.
     pitch_inertia_factors : tuple of float
         Factors on the preset's pitch inertia tried (the paper gives none).
+    map_periods : tuple of int
+        Section lengths (whole waves) of the verdict map's rows.
+    map_s_span : float
+        The verdict map's wavelengths run from the fitted s divided by this factor to s times it
+        (geometric, the fitted s in the middle).
+    map_s_points : int
+        Wavelengths per row of the verdict map (odd, so that the fitted s is one of them).
     """
 
     fast: bool = False
@@ -113,12 +118,14 @@ class StudySettings:
     nlp_starts: int = 3
     nlp_max_iter: int = 100
     design_k: tuple = field(default_factory=lambda: _design_axis(13))
-    s_perturbation: float = 0.03
     speed_perturbation: float = 0.25
     plausible_rms_factor: float = 2.0
     similar_factor: float = 1.5
     zeta_range: tuple = (0.15, 0.4)
     pitch_inertia_factors: tuple = (0.7, 1.3)
+    map_periods: tuple = (2, 3, 4, 5)
+    map_s_span: float = 1.4
+    map_s_points: int = 9
 
     @classmethod
     def for_run(cls, fast: bool) -> "StudySettings":
@@ -130,7 +137,7 @@ class StudySettings:
             max_outer=0, max_iter=30, fit_tolerances=(1e-7, 1e-9), sweep=tuple(float(v) for v in np.arange(2.0, 20.0001, 2.0)),
             design_k=_design_axis(2),
             periods=(2,), sample_spacing=0.25, nlp_sets=("nominal",), nlp_models=("halfcar_damped",),
-            nlp_scan_points=3, nlp_starts=1, nlp_max_iter=30,
+            nlp_scan_points=3, nlp_starts=1, nlp_max_iter=30, map_s_points=3,
         )
 
     @property
@@ -143,6 +150,7 @@ class StudySettings:
         out["units"] = {
             "h": "m", "nominal_s": "m", "nominal_k": "N/m", "zeta": "1", "tail": "m", "tolerance": "1",
             "s_max": "m", "k_min": "N/m", "k_max": "N/m", "sweep": "m/s", "design_k": "N/m", "sample_spacing": "m",
-            "s_perturbation": "1", "speed_perturbation": "m/s", "zeta_range": "1", "pitch_inertia_factors": "1",
+            "speed_perturbation": "m/s", "zeta_range": "1", "pitch_inertia_factors": "1",
+            "map_s_span": "1",
         }
         return out
