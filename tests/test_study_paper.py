@@ -435,3 +435,118 @@ def test_eq16_does_not_solve_eq11(fast_study):
         assert r["eq11_net_front_cm"] == pytest.approx(r["ode_net_front_cm"], rel=1e-4)
         assert r["closed_form_net_front_cm"] == pytest.approx(tables["audit"]["critique"]["two_h_cm"], rel=0.1)
     assert rows[0]["eq11_net_front_cm"] < 0.2 * rows[0]["closed_form_net_front_cm"]
+
+
+# -- the consistent Eq. 11, verdict maps, elasticities, seat rows -------------------------------------------
+
+
+@pytest.mark.parametrize("v", [4.0, 8.0])
+def test_consistent_eq11_against_its_hand_solution(v):
+    # Independent of the study: in condition I (rear wheel flat) the consistent forcing is c^2/(b^2 + c^2)
+    # = 1/5 of the printed one, so every condition I peak is exactly 5x smaller; in condition II the
+    # rear wheel adds the same road delayed by L/v, so delta_A = a A (cos Wt - cos wt) + b' A (cos W(t - t0)
+    # - cos w(t - t0)), a = c^2/(b^2 + c^2), b' = bc/(b^2 + c^2), A = h W^2/(w^2 - W^2).
+    from busopt.models import MODELS
+    from busopt_studies.paper.closed_form import paper_omega
+    from busopt_studies.paper.models import simulate_model, simulated_peaks
+
+    road = RoadParameters(H, 17.5, 290_000.0, 2)
+    bus = BUS.replace(k_front=road.k, k_rear=road.k)
+    options = SolverOptions(reltol=1e-11, abstol=1e-13, sample_spacing=0.01)
+    printed = simulated_peaks(simulate_model("paper", bus, road, v, options=options), road)
+    consistent = simulated_peaks(simulate_model("paper_consistent", bus, road, v, options=options), road)
+    assert "paper_consistent" not in MODELS  # registered only while it runs: busopt's model list is unchanged
+    for q in ("net_front_cm", "net_rear_cm", "absacc_front", "absacc_rear"):
+        assert printed["I"][q] / consistent["I"][q] == pytest.approx(5.0, rel=1e-6), q
+    w, Om = paper_omega(road.k, BUS.mass, 6.0, 3.0), 2 * PI * v / road.s
+    A, t0 = H * Om**2 / (w**2 - Om**2), BUS.wheelbase / v
+    t = np.linspace(t0, road.section_length / v, 200001)
+    delta = (9 / 45) * A * (np.cos(Om * t) - np.cos(w * t)) + (18 / 45) * A * (np.cos(Om * (t - t0)) - np.cos(w * (t - t0)))
+    assert consistent["II"]["net_front_cm"] == pytest.approx(100 * np.abs(delta).max(), rel=1e-6)
+
+
+def test_plausible_span_interpolates_the_rms_profile():
+    from busopt_studies.paper.robustness import plausible_span
+
+    s = [10.0, 20.0, 40.0]
+    # ln-linear between the points: the limit 0.06 is crossed halfway (in ln s) on either side.
+    span = plausible_span(s, [0.09, 0.03, 0.09], 0.06)
+    assert span == pytest.approx([10 * math.sqrt(2), 20 * math.sqrt(2)], rel=1e-12)
+    assert plausible_span(s, [0.09, 0.08, 0.07], 0.06) is None
+    assert plausible_span(s, [0.05, 0.03, 0.09], 0.06)[0] == 10.0  # open at the map's edge
+
+
+def test_verdict_map_cells_are_claims_cases(fast_study):
+    from busopt_studies.paper.audit import OUTCOMES
+
+    _, tables, _ = fast_study
+    m = tables["audit"]["map"]
+    st = tables["settings"]
+    assert len(m["cells"]) == len(m["rows"]) * len(m["wavelengths"])
+    rows = set(m["rows"])
+    assert {f"P={P} waves" for P in st["map_periods"]} <= rows and "front wheel 1/3 from the CG" in rows
+    by_key = {}
+    for c in tables["audit"]["claims"]["claims"]:
+        for r in c["cases"]:
+            by_key.setdefault(r["case"], {})[c["id"]] = r
+    for cell in m["cells"]:
+        # Plausible exactly when the printed tables' RMS on that road is within the limit.
+        assert cell["plausible"] == (cell["rms"] <= m["rms_limit"])
+        for cid, outcome in cell["outcomes"].items():
+            assert outcome in OUTCOMES
+            assert by_key[cell["key"]][cid]["outcome"] == outcome and by_key[cell["key"]][cid]["plausible"] == cell["plausible"]
+    # The other geometry reading makes rear/front = c/b = 1/2 in the closed forms: the printed tables rule it out.
+    assert not any(c["plausible"] for c in m["cells"] if c["row"] == "front wheel 1/3 from the CG")
+    # The map's figures exist, one per conclusion.
+    assert {"map_c1", "map_c2", "map_resonance", "map_c3"} <= set(tables["figures"])
+
+
+def test_elasticities_are_backed(fast_study):
+    _, tables, _ = fast_study
+    el = tables["audit"]["elasticities"]
+    chk = el["check"]
+    # busopt's forward sensitivities against a central difference of two re-simulated crossings.
+    assert chk["forward_sensitivity"] == pytest.approx(chk["central_difference"], rel=1e-3)
+    for cid, k in el["keys"].items():
+        for p, span in el["spans"].items():
+            ch = k[p]["change_to_threshold"]
+            if ch is not None:
+                # First order: the key number moves to its threshold under that change of the parameter.
+                assert k["value"] * (1 + ch) ** k[p]["elasticity"] == pytest.approx(k["threshold"], rel=1e-9), (cid, p)
+            assert k[p]["within_span"] == bool(span and ch is not None and span[0] <= ch <= span[1])
+        assert k["first_order_robust"] == (not any(k[p]["within_span"] for p in el["spans"]))
+    assert el["keys"]["resonance"]["s"]["elasticity"] == 1.0
+
+
+def test_consistent_model_beside_the_printed_one(fast_study):
+    _, tables, _ = fast_study
+    a = tables["audit"]
+    ratio_I = a["derivation"]["ratio_condition_I"]
+    assert ratio_I == pytest.approx((6.0**2 + 3.0**2) / 3.0**2)
+    for d in a["consistent"]["sets"].values():
+        for r in d["rows"]:
+            if r["condition"] == "I":
+                assert all(x == pytest.approx(ratio_I, rel=1e-4) for x in r["ratio"].values())
+    # The change table is read off the case table: printed and consistent Eq. 11 on the same road.
+    claims = {c["id"]: {r["case"]: r["outcome"] for r in c["cases"]} for c in a["claims"]["claims"]}
+    assert a["consistent"]["changes"]
+    for ch in a["consistent"]["changes"]:
+        assert ch["printed"] == claims[ch["claim"]][f"{ch['road']} | paper ODE (Eq. 11)"]
+        assert ch["consistent"] == claims[ch["claim"]].get(f"{ch['road']} | Eq. 11, consistent forcing")
+
+
+def test_seat_rows_follow_busopts_rule(fast_study):
+    from busopt.comfort import VERDICT_MARGIN
+
+    _, tables, _ = fast_study
+    s = tables["audit"]["seats"]
+    assert len(s["seats"]) >= 10 and s["seats"][0] < 0 < BUS.wheelbase < s["seats"][-1]
+    assert len(s["rows"]) == len(s["seats"]) * len(s["speeds"])
+    for key in ("a_w", "vdv", "mtvv"):
+        field = {"a_w": "a_w", "vdv": "vdv", "mtvv": "mtvv"}[key]
+        flags = []
+        for v in s["speeds"]:
+            val = {r["seat"]: r[field] for r in s["rows"] if r["v"] == v}
+            ratio = np.mean([val[n] for n in s["rear_rows"]]) / np.mean([val[n] for n in s["front_rows"]])
+            flags.append(ratio >= 1 + VERDICT_MARGIN)
+        assert s["rear_worse"][key] == ("holds" if all(flags) else "fails" if not any(flags) else "depends")

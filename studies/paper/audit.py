@@ -34,7 +34,7 @@ from .compute import bus_of, dampers_of, paper_model_frequency, road_of, spec_by
 from .consistent import NAME as CONSISTENT
 from .fit import FitSpec, verify
 from .models import RoadParameters, damped, simulate_model, simulated_peaks
-from .outcomes import case_outcomes, crossing, groups_outcome, trend
+from .outcomes import case_outcomes, case_speeds, crossing, groups_outcome, trend
 from .robustness import elasticity_section, map_cases, map_section
 from .settings import StudySettings
 from .values import paper_values, table_entries
@@ -343,10 +343,9 @@ def cases_section(bus: Bus, sets: dict, fits: dict, settings: StudySettings, pro
         rd = roads[road_key]
         road = RoadParameters(settings.h, rd["s"], rd["k"], rd["periods"])
         progress(f"audit: {label} on road {road_key}")
-        groups = {}
-        vs = speeds + (near6 if road_key == "fit" else [])
-        for g in pv["table6"]["groups"]:
-            groups[g["group"]] = {str(v): crossing(model, b, g["k_front"], g["k_rear"], road, v, damping, settings) for v in vs}
+        near = near6 if road_key == "fit" else []
+        groups = {g["group"]: {str(v): crossing(model, b, g["k_front"], g["k_rear"], road, v, damping, settings)
+                               for v in case_speeds(g["group"], speeds, v6, near)} for g in pv["table6"]["groups"]}
         # Eq. 11's exit-phase cycles of each group at the Table 6 speed (an integer = leaves at rest).
         cycles = {}
         if model in ("paper", CONSISTENT):
@@ -355,7 +354,7 @@ def cases_section(bus: Bus, sets: dict, fits: dict, settings: StudySettings, pro
                 cycles[g["group"]] = w * rd["s"] * rd["periods"] / v6 / (2 * math.pi)
         cases.append({"key": f"{road_key} | {label}", "road": road_key, "variant": label, "model": model,
                       "b": b.cg_to_front_axle, "c": b.cg_to_rear_axle, "plausible": rd["plausible"],
-                      "reference": f"{road_key} | {label}" == REFERENCE, "speeds": vs, "groups": groups,
+                      "reference": f"{road_key} | {label}" == REFERENCE, "speeds": speeds + near, "groups": groups,
                       "exit_cycles_table6": cycles})
     return {"roads": roads, "cases": cases, "near_table6_speeds": near6}
 

@@ -315,7 +315,7 @@ def _section_seats(doc: Document, tables: dict) -> None:
     rows = [[f"{x:g}"] + [_f(by[(n, v)][m], 3) for m in ("a_w", "vdv", "mtvv") for v in speeds]
             for n, x in zip(s["names"], s["seats"])]
     doc.table(["seat row [m behind the front axle]"] + [f"{m} at {v:g} m/s" for m in ("a_w [m/s²]", "VDV [m/s^1.75]", "MTVV [m/s²]")
-                                                        for v in speeds], rows, "Per-seat-row ISO 2631-1 metrics (audit.seats)")
+                                                        for v in speeds], rows, "Per-seat-row `ISO 2631-1` metrics (audit.seats)")
 
 
 def _section_consistent(doc: Document, tables: dict) -> None:
@@ -324,11 +324,18 @@ def _section_consistent(doc: Document, tables: dict) -> None:
     doc.para(
         "busopt's `paper` model with the forcing −m c (c ÿ_A + b ÿ_B)/(b + c) in place of the printed −m (b² + c²)/(b + c) ÿ_A "
         "(study model `paper_consistent`: the printed model's equations plus the forcing difference, one copy of the "
-        "physics). Same ω: " + "; ".join(f"{_f(d['omega'], 3)} rad/s on the {n} set, largest condition II net "
-        f"displacement of the sweep at {d['sweep']['paper']['argmax_II_net']:g} m/s printed and "
-        f"{d['sweep']['paper_consistent']['argmax_II_net']:g} m/s consistent" for n, d in c["sets"].items())
-        + ". The amplitudes differ: in condition I every peak of the printed model is the derived factor too large, "
-        "in conditions II and III by a speed-dependent factor."
+        "physics). Same ω, hence the same implied resonance speed ω s/(2π): "
+        + "; ".join(f"{_f(d['omega'], 3)} rad/s on the {n} set" for n, d in c["sets"].items())
+        + ". On a section of a few waves condition II is a transient, so the speed of its largest net displacement "
+        "over the sweep can still move: " + "; ".join(
+            f"{d['sweep']['paper']['argmax_II_net']:g} m/s printed, {d['sweep']['paper_consistent']['argmax_II_net']:g} m/s "
+            f"consistent on the {n} set" for n, d in c["sets"].items())
+        + ". The amplitudes differ: in condition I every peak of the printed model is exactly the derived factor too "
+        "large, in conditions II and III by a factor that changes with speed. What changes for the conclusions is read "
+        "off the case table in the last table below: the rear/front net displacement ratio stays b/c (Eq. 13), the "
+        "ranking of the groups and the largest of the paper's four speeds can move. Outcomes that change: "
+        + ("; ".join(f"{CLAIM_TITLES[r['claim']]} on road {r['road']} ({r['printed']} printed, {r['consistent']} consistent)"
+                     for r in c["changes"] if r["changed"]) or "none") + "."
     )
     for name, d in c["sets"].items():
         rows = [[f"{r['v']:g}", r["condition"]] + [f"{_f(r['printed'][q])} / {_f(r['consistent'][q])} ({_f(r['ratio'][q])})"

@@ -561,8 +561,10 @@ def nlp_section(bus: Bus, sets: dict, design: dict, settings: StudySettings, pro
 
     Objective: the worse axle's whole-crossing peak |a| over the paper's four speeds (``comfort``
     objective with the two axle points as the comfort seats), the same as the brute-force grid.
-    Two sets of constraints: ``box`` — only the grid's stiffness box, the grid's own problem, so the
-    two must agree (the NLP may do better between grid points, or end in a local minimum);
+    Two sets of constraints: ``box`` — only the grid's stiffness box, the grid's own problem, with
+    IPOPT also started from the grid's best point (so the NLP can only refine it between grid points;
+    from its own scan alone it ended 8.8 % above the grid on the nominal set with the paper model in
+    the full run: a neighbouring valley of the jagged undamped objective);
     ``busopt limits`` — the NLP layer's defaults (static sag and suspension travel of a real bus).
     """
     from busopt.optimize import OptimizeSettings, optimize
@@ -581,11 +583,18 @@ def nlp_section(bus: Bus, sets: dict, design: dict, settings: StudySettings, pro
             for variant in ("box", "busopt limits"):
                 options = {"objective": "comfort", "scan_points": settings.nlp_scan_points, "starts": settings.nlp_starts,
                            "max_iter": settings.nlp_max_iter}
+                start = b
+                grid = design.get(name, {}).get(model, {}).get("optimum_all_speeds") if variant == "box" else None
                 if variant == "box":
                     options.update(sag_bounds=None, travel_max=None, k_front_bounds=k_box, k_rear_bounds=k_box)
+                if grid:
+                    # The undamped objective is jagged in k (exit phases): from its own scan alone IPOPT can
+                    # settle in a neighbouring valley above the grid's best point, so it starts there too.
+                    start = b.replace(k_front=grid["k_front"], k_rear=grid["k_rear"])
+                    options.update(start_from_bus=True)
                 progress(f"NLP layer: {model} on parameter set {name}, {variant}")
                 opt = OptimizeSettings(**options)
-                r = optimize(b, (route,), speeds, opt, model="paper" if model == "paper" else "halfcar",
+                r = optimize(start, (route,), speeds, opt, model="paper" if model == "paper" else "halfcar",
                              tail=settings.tail, options=settings.options, seats=(0.0, bus.wheelbase),
                              comparisons=table6_comparisons(pv)).to_dict()
                 entry = {

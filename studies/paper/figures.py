@@ -134,7 +134,8 @@ def fig_resonance(tables: dict, path: Path, dpi: int = DPI["full"]) -> Path:
             ax.axvline(claim, color="k", lw=0.6, alpha=0.5)
             if key == "II":
                 ax.plot([r["v"] for r in t4], [max(r["acc_front"], r["acc_rear"]) for r in t4], "kx", ms=8, mew=2,
-                        label="Table 4 (printed; its column read as net acceleration)")
+                        label=f"Table 4 (printed; the fit reads it as {tables['fits']['reading']} acceleration, "
+                              "the curves are absolute)")
             ax.set_yscale("log")
             ax.grid(alpha=0.3, which="both")
             p = tables["sets"][name]

@@ -14,7 +14,7 @@ from .compute import bus_of
 from .models import damped, simulate_model, simulated_peaks
 from .settings import StudySettings
 
-__all__ = ["case_outcomes", "crossing", "groups_outcome", "trend"]
+__all__ = ["case_outcomes", "case_speeds", "crossing", "groups_outcome", "trend"]
 
 
 def crossing(model, bus, k_front, k_rear, road, v, damping, settings) -> dict:
@@ -38,6 +38,13 @@ def crossing(model, bus, k_front, k_rear, road, v, damping, settings) -> dict:
     return {"front": a["absacc_front"], "rear": a["absacc_rear"], "worst": max(a["absacc_front"], a["absacc_rear"]),
             "worst_net_cm": max(a["net_front_cm"], a["net_rear_cm"]),
             "II_worst": max(pk["II"]["absacc_front"], pk["II"]["absacc_rear"])}
+
+
+def case_speeds(group: str, speeds: list, v6: float, near: list = ()) -> list:
+    """The speeds [m/s] a case simulates a group at: the medium group at the paper's four (and
+    ``near``, the speeds beside the Table 6 one), the low and high groups only at the Table 6 speed and
+    ``near`` (the claims compare the groups there alone)."""
+    return list(speeds) + list(near) if group == "medium" else [v6] + list(near)
 
 
 def trend(values: list[float], tol: float) -> str:

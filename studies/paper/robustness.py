@@ -31,7 +31,7 @@ from .closed_form import paper_omega
 from .compute import bus_of, dampers_of, spec_by_key
 from .fit import FitSpec, verify
 from .models import RoadParameters, damped
-from .outcomes import case_outcomes, crossing
+from .outcomes import case_outcomes, case_speeds, crossing
 from .settings import StudySettings
 from .values import paper_values, table_entries
 
@@ -126,9 +126,9 @@ def map_section(bus: Bus, sets: dict, fits: dict, settings: StudySettings, progr
         for s in wavelengths:
             k, rms, plausible = roads[(r["geometry"], r["periods"], s)]
             road = RoadParameters(settings.h, s, k, r["periods"])
-            plan = {"medium": speeds, "low": [v6], "high": [v6]}
             cell_groups = {g: {str(v): crossing("halfcar_damped", r["bus"], groups[g]["k_front"], groups[g]["k_rear"],
-                                                road, v, dampers, settings) for v in vs} for g, vs in plan.items()}
+                                                road, v, dampers, settings) for v in case_speeds(g, speeds, v6)}
+                           for g in groups}
             case = {"model": "halfcar_damped", "groups": cell_groups}
             oc = case_outcomes(case, settings, pv)
             cells.append({"key": f"map | {r['row']} | s = {s:.2f} m", "row": r["row"], "s": s, "k": k, "k_kN": k / 1e3,
@@ -186,14 +186,13 @@ def reference_derivatives(bus: Bus, sets: dict, settings: StudySettings) -> dict
     road = RoadParameters(settings.h, fit["s"], fit["k"], fit["periods"])
     c_front, c_rear = dampers_of(bus, settings)
     names = ["road.wavelength", "c_front", "c_rear", "pitch_inertia"]
-    plan = {"medium": pv["speeds"]["values"], "low": [pv["table6"]["v"]], "high": [pv["table6"]["v"]]}
     out = {}
     for g in pv["table6"]["groups"]:
         b = bus_of(bus, g["k_front"], g["k_rear"]).replace(c_front=c_front, c_rear=c_rear)
         lm = _local(b, road, settings, names)
         nominal = [p.value for p in lm.parameters]
         out[g["group"]] = {}
-        for v in plan[g["group"]]:
+        for v in case_speeds(g["group"], pv["speeds"]["values"], pv["table6"]["v"]):
             entry = {}
             for criterion, lv in lm.evaluate(v).items():
                 side = criterion.point.split("_")[0]
