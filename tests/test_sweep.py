@@ -365,3 +365,14 @@ def test_workers_alone_means_one_worker_per_core():
     assert parse(["sweep", "--workers"]).workers == (os.cpu_count() or 1)
     assert parse(["sweep", "--workers", "3"]).workers == 3 and parse(["sweep"]).workers is None
     assert parse(["sensitivity", "--workers"]).workers == (os.cpu_count() or 1)
+
+
+def test_the_cluster_s_workers_run_without_dask_s_malloc_trim_threshold(cluster):
+    """Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536, which made every task ~1.3x slower (page
+    faults on every large array): busopt's LocalCluster leaves it unset; other clusters are warned."""
+    from busopt.sweep.engine import environment, trim_warning
+
+    assert set(cluster.client.run(environment, "MALLOC_TRIM_THRESHOLD_").values()) == {None}
+    assert cluster.warning is None and trim_warning({"a": None}) is None
+    text = trim_warning({"tcp://a": "65536", "tcp://b": None})
+    assert text.startswith("1 of 2 workers run with MALLOC_TRIM_THRESHOLD_=65536") and "\n" not in text

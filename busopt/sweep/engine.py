@@ -22,7 +22,9 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import os
 import pickle
+import sys
 import time
 from dataclasses import dataclass
 
@@ -35,13 +37,24 @@ from ..sensitivity.samples import CrossingSampler
 
 __all__ = ["SweepProblem", "ChunkResult", "sampler", "evaluate_chunk", "run_task", "engine_evaluator", "InProcess",
            "DaskEngine",
-           "open_engine", "require", "CONNECT_TIMEOUT"]
+           "trim_warning", "WORKER_CONFIG", "open_engine", "require", "CONNECT_TIMEOUT"]
 
 #: Seconds to wait for ``--scheduler ADDRESS`` before giving up (one line, exit 2).
 CONNECT_TIMEOUT = 10.0
 #: Chunks in flight per worker thread on a cluster: enough to hide the round trip, few enough
 #: that a 10^7-row sweep never holds its whole task graph in the scheduler.
 IN_FLIGHT = 4
+#: Dask settings of the LocalCluster busopt starts. Its nanny starts each worker process with
+#: ``MALLOC_TRIM_THRESHOLD_=65536`` (``distributed.nanny.pre-spawn-environ``); setting it turns
+#: off glibc's dynamic mmap threshold, so every large array (a 64-row chunk's outputs, ~30 MB) is
+#: a fresh mmap, zero-filled page by page: 7,300 page faults a chunk against none in process,
+#: +25-30 % CPU time and +30-45 % wall time a task (benchmarks/bench_sweep.py; it was the cluster's
+#: whole overhead). ``None`` leaves the variable unset. Dask's statistical profiler samples every
+#: thread's stack each 10 ms: off (a chunk 4.3 s -> 3.8 s on a loaded machine).
+WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                 "distributed.worker.profile.enabled": False}
+#: The environment variable above, which a worker of an existing cluster may still have.
+TRIM_VARIABLE = "MALLOC_TRIM_THRESHOLD_"
 #: What a row may raise and be stored as failed: CVODES failures (RuntimeError), and the float
 #: domain errors of extreme but allowed values (mass 1e-300 kg: the stack's natural-frequency
 #: estimate takes the square root of NaN, a ValueError). Anything else is a bug and stops the sweep.
@@ -181,7 +194,7 @@ class InProcess:
 
     name = "in-process"
     workers = 1
-    dashboard = None
+    dashboard = warning = None
 
     def map(self, problem: SweepProblem, tasks):
         """``(index, ChunkResult)`` of each ``(index, X)`` of ``tasks``, in order."""
@@ -197,6 +210,7 @@ class DaskEngine:
         self.client, self.name = client, name
         self.workers = max(1, sum(client.nthreads().values()))
         self.dashboard = getattr(client, "dashboard_link", None) if _has_bokeh() else None
+        self.warning = trim_warning(client.run(environment, TRIM_VARIABLE))
 
     def map(self, problem: SweepProblem, tasks):
         """``(index, ChunkResult)`` as tasks finish (any order); Dask retries a task whose worker died."""
@@ -217,6 +231,23 @@ class DaskEngine:
             yield index_of.pop(future.key), future.result()
             interrupt.check()
             submit(1)
+
+
+def environment(name: str) -> str | None:
+    """The variable ``name`` of this process's environment (a worker's, through ``client.run``: a
+    bound ``os.environ.get`` would carry the client's environment along in its pickle)."""
+    return os.environ.get(name)
+
+
+def trim_warning(values: dict) -> str | None:
+    """One line when workers (``{address: value of MALLOC_TRIM_THRESHOLD_ or None}``) run with
+    the variable set (see :data:`WORKER_CONFIG`), else None."""
+    trimmed = sorted(v for v in values.values() if v is not None)
+    if not trimmed:
+        return None
+    return (f"{len(trimmed)} of {len(values)} workers run with {TRIM_VARIABLE}={trimmed[0]} (the Dask nanny's "
+            f"default), which makes busopt's tasks ~1.3x slower; start them with "
+            f"DASK_DISTRIBUTED__NANNY__PRE_SPAWN_ENVIRON='{{\"{TRIM_VARIABLE}\": None}}' (README, Large sweeps)")
 
 
 def _has_bokeh() -> bool:
@@ -243,14 +274,14 @@ def open_engine(workers: int | None = None, scheduler: str | None = None, timeou
             raise ParameterError(f"--scheduler {scheduler!r} cannot be reached within {timeout:g} s "
                                  f"({type(err).__name__}); start one with `dask scheduler`") from None
         with client:
-            yield DaskEngine(client, f"scheduler {scheduler}")
+            engine = DaskEngine(client, f"scheduler {scheduler}")
+            if engine.warning:
+                print(f"busopt: warning: {engine.warning}", file=sys.stderr)
+            yield engine
         return
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ParameterError(f"--workers = {workers!r} must be a whole number >= 1")
-    # Dask's statistical profiler samples every worker thread's stack each 10 ms, holding the GIL
-    # that CasADi's threads need between integrator calls: off, a 64-row chunk took 3.8 s instead of
-    # 4.3 s in a worker (in-process 2.3 s; load ~12 on 2 cores, so the numbers are noisy).
-    with require("dask").config.set({"distributed.worker.profile.enabled": False}):
+    with require("dask").config.set(WORKER_CONFIG):
         cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                            dashboard_address=":0" if _has_bokeh() else None)
     with cluster, distributed.Client(cluster) as client:
