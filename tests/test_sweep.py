@@ -376,3 +376,28 @@ def test_the_cluster_s_workers_run_without_dask_s_malloc_trim_threshold(cluster)
     assert cluster.warning is None and trim_warning({"a": None}) is None
     text = trim_warning({"tcp://a": "65536", "tcp://b": None})
     assert text.startswith("1 of 2 workers run with MALLOC_TRIM_THRESHOLD_=65536") and "\n" not in text
+
+
+@pytest.mark.parametrize("m, inertia, kf, kr", [(12000.0, 1.5e5, 1.5e5, 1.5e5), (1e-300, 1.5e5, 1.5e5, 1.5e5),
+                                                (5e-324, 1.5e5, 1e9, 1e9), (1e6, 1e8, 1e-300, 1e9), (1e-300, 1e8, 1e-3, 1e9)])
+def test_the_halfcar_frequency_estimate_holds_at_extreme_rows(m, inertia, kf, kr):
+    """The eigenvalues of M^-1 K against the textbook roots in 800-digit decimals (a sweep row of
+    1e-300 kg overflowed the float roots' square and then took the square root of NaN)."""
+    import decimal
+    import warnings
+
+    from busopt.models.halfcar import _eigenvalues
+
+    with decimal.localcontext(decimal.Context(prec=800, Emax=10**6, Emin=-10**6)):
+        m_, i_, b_, c_, kf_, kr_ = (decimal.Decimal(x) for x in (m, inertia, 4.0, 5.0, kf, kr))
+        a11, a22 = (kf_ + kr_) / m_, (kf_ * b_ * b_ + kr_ * c_ * c_) / i_
+        disc = ((a11 - a22) ** 2 + 4 * (kf_ * b_ - kr_ * c_) ** 2 / (m_ * i_)).sqrt()
+        want = [(a11 + a22 - disc) / 2, (a11 + a22 + disc) / 2]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = _eigenvalues(m, inertia, 4.0, 5.0, kf, kr)
+    for g, w in zip(got, want):
+        if w > decimal.Decimal(np.finfo(float).max):
+            assert g == np.inf  # the root exceeds the float range: inf, never NaN or an error
+        else:
+            assert abs(float(w) / g - 1) < 1e-14

@@ -96,15 +96,45 @@ def natural_frequencies(p) -> list:
     """Undamped natural frequencies [Hz] of heave and pitch, lower then upper (floats or symbols).
 
     Eigenvalues of ``M^-1 K``, ``K = [[kf + kr, kf b - kr c], [kf b - kr c, kf b^2 + kr c^2]]``,
-    ``M = diag(m, I)``.
+    ``M = diag(m, I)``. Numbers go through :func:`_eigenvalues`, which holds for any positive
+    finite parameters (a sweep may ask for a 1e-300 kg mass); symbols keep the textbook roots.
     """
     m, inertia, b, c = p.mass, p.pitch_inertia, p.cg_to_front_axle, p.cg_to_rear_axle
     kf, kr = p.k_front, p.k_rear
+    if not isinstance(m, (ca.MX, ca.SX)):
+        return [math.sqrt(lam) / (2 * math.pi) for lam in _eigenvalues(*map(float, (m, inertia, b, c, kf, kr)))]
     a11 = (kf + kr) / m
     a22 = (kf * b**2 + kr * c**2) / inertia
     off = (kf * b - kr * c) ** 2 / (m * inertia)
     disc = _sqrt((a11 - a22) ** 2 + 4 * off)
     return [_sqrt(0.5 * (a11 + a22 - disc)) / (2 * math.pi), _sqrt(0.5 * (a11 + a22 + disc)) / (2 * math.pi)]
+
+
+def _eigenvalues(m: float, inertia: float, b: float, c: float, kf: float, kr: float) -> tuple:
+    """The eigenvalues ``(lower, upper)`` of ``M^-1 K`` [1/s^2], without overflow or cancellation.
+
+    The textbook roots square ``a11 - a22`` (which overflowed at m = 1e-300 kg, ~3e305 squared)
+    and subtract two nearly equal numbers for the lower root. Here the discriminant is a
+    ``hypot`` of the symmetric form's entries, and the lower root is the product of the roots,
+    ``det(M^-1 K) = kf kr L^2 / (m I)``, over the upper one, each factor formed so that no
+    intermediate exceeds the result (``kf/m <= upper``). When the upper root itself exceeds the
+    float range (m ~ 1e-305 kg), the springs are scaled by ``2^-600`` (exact) and the roots back:
+    the upper one is then ``inf``, the lower one still its value.
+    """
+    for scale in (1.0, _SPRING_SCALE):
+        kfs, krs = kf * scale, kr * scale
+        a11, a22 = (kfs + krs) / m, (kfs * b * b + krs * c * c) / inertia
+        s12 = (kfs * b - krs * c) / math.sqrt(m) / math.sqrt(inertia)  # off-diagonal of M^-1/2 K M^-1/2
+        upper = 0.5 * (a11 + a22 + math.hypot(a11 - a22, 2 * s12))
+        if math.isfinite(upper):
+            length = b + c
+            lower = (kfs / m) / upper * (krs / inertia * length) * length if upper > 0 else 0.0
+            return min(lower, upper) / scale, upper / scale
+    return math.inf, math.inf
+
+
+#: Exact (a power of two) scale of the springs when the eigenvalues overflow.
+_SPRING_SCALE = 2.0**-600
 
 
 def ride_rates(p) -> list:

@@ -55,9 +55,9 @@ WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": N
                  "distributed.worker.profile.enabled": False}
 #: The environment variable above, which a worker of an existing cluster may still have.
 TRIM_VARIABLE = "MALLOC_TRIM_THRESHOLD_"
-#: What a row may raise and be stored as failed: CVODES failures (RuntimeError), and the float
-#: domain errors of extreme but allowed values (mass 1e-300 kg: the stack's natural-frequency
-#: estimate takes the square root of NaN, a ValueError). Anything else is a bug and stops the sweep.
+#: What a row may raise and be stored as failed: CVODES failures (RuntimeError), and float domain
+#: errors of extreme but allowed values (a ValueError or ArithmeticError of numpy or math).
+#: Anything else is a bug and stops the sweep.
 ROW_ERRORS = (RuntimeError, ValueError, ArithmeticError)
 
 
