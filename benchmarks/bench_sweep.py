@@ -4,26 +4,36 @@
 Scenario: the paper's section (cosine, h = 0.03 m, s = 10.6 m, 2 periods, tail 20 m), the Yutong
 ZK6105 (``halfcar``), default solver options, outputs peak |a| at the rear seat and the front
 deflection; a grid of k_front x k_rear x speed (2-20 m/s) of ``N`` crossings (10^4; ``--quick``
-640), chunks of 64 rows (>= 50 crossings per task).
+128), chunks of 64 rows (>= 50 crossings per task).
 
-Cases, every one timed in this process (busopt.sweep.run_sweep into a fresh store each):
+Cases, all opened at the start and timed in turns (``--rounds``, best wall time kept) in this
+process, each a fresh store through busopt.sweep.run_sweep:
 
 ``in-process``
     The default engine: chunks one after another, each thread-mapped by CasADi (THREADS).
 ``cluster-1``, ``cluster-2``
-    A LocalCluster of 1 and 2 single-threaded worker processes (each still thread-maps its
-    chunk). Its start-up is not timed; every worker is warmed by one chunk first, so the build of
-    the CasADi functions (once per process) is reported apart (``build_s``).
+    busopt's LocalCluster of 1 and 2 single-threaded worker processes (each still thread-maps
+    its chunk over THREADS). Start-up not timed; every worker is warmed by one chunk first.
+``cluster-2-single`` (not with ``--quick``)
+    2 workers whose CasADi map uses 1 thread: N single-threaded workers against in-process
+    with N threads (for chunks of 64 the stacks are the same as with 2 threads, so the rows are).
+``cluster-1-dask-env`` (not with ``--quick``; started last, since Dask's nanny leaves its
+    environment in this process)
+    1 worker started with Dask's own defaults: ``MALLOC_TRIM_THRESHOLD_=65536`` (see
+    ``busopt.sweep.engine.WORKER_CONFIG``), the cause of the cluster's former overhead.
+
+Every case's rows are checked equal to the in-process rows bit for bit. Wall time and CPU time
+are both reported (CPU: of the tasks' worker processes; in-process: of this process), since the
+machine is shared: ``load_average`` before and after.
 
 Ratios: ``speedup_2_over_1`` = rate(cluster-2) / rate(cluster-1) (goal >= 1.7) and
-``overhead_1_vs_in_process`` = time(cluster-1) / time(in-process) - 1 (goal <= 10 %). The
-machine has 2 cores shared with other jobs: the rates are noisy and the goals may be missed on a
-loaded machine; ``load_average`` is reported with them.
+``overhead_1_vs_in_process`` = time(cluster-1) / time(in-process) - 1 (goal <= 10 %), also in CPU
+time (``cpu_overhead_1_vs_in_process``).
 
 ``per_task_overhead_ms``: the round trip of 400 no-op tasks through the 2-worker cluster, per task.
-``serialize``: one fresh process builds the stacked crossing function of a 64-row chunk and its
-``Function.serialize`` bytes; another fresh process deserialises them; both times are compared
-(the engine rebuilds in each worker: see ``busopt/sweep/engine.py``).
+``serialize`` (not with ``--quick``): one fresh process builds the stacked crossing function of a
+64-row chunk and its ``Function.serialize`` bytes; another fresh process deserialises them; both
+times are compared (the engine rebuilds in each worker: see ``busopt/sweep/engine.py``).
 
 Usage::
 
@@ -34,6 +44,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import subprocess
@@ -51,7 +62,8 @@ import numpy as np  # noqa: E402
 from busopt.bus import Bus  # noqa: E402
 from busopt.road import CosineSection, Route  # noqa: E402
 from busopt.sensitivity.samples import Criterion  # noqa: E402
-from busopt.sweep import Store, SweepProblem, open_engine, run_sweep, sweep_config  # noqa: E402
+from busopt.sweep import Store, SweepProblem, load, open_engine, run_sweep, sweep_config  # noqa: E402
+from busopt.sweep.engine import DaskEngine, InProcess  # noqa: E402
 
 CHUNK = 64
 
@@ -68,20 +80,47 @@ def problem_and_rows(n: int):
     return problem, X
 
 
-def timed_sweep(problem, X, engine, folder: Path) -> float:
+def timed_sweep(problem, X, engine, folder: Path) -> dict:
+    """One sweep of the rows ``X`` into a fresh store at ``folder``: wall and CPU seconds."""
     store = Store(folder, sweep_config(problem, problem.parameters, X, CHUNK))
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     summary = run_sweep(problem, X, store, engine, chunk=CHUNK)
-    seconds = time.perf_counter() - started
+    seconds, cpu = time.perf_counter() - started, time.process_time() - cpu
     assert summary.failed == 0
-    return seconds, summary.task_seconds
+    return {"seconds": seconds, "cpu_s": cpu if isinstance(engine, InProcess) else summary.task_cpu_seconds,
+            "task_compute_s": summary.task_seconds}
 
 
-def warm(problem, X, engine, folder: Path) -> float:
-    """One chunk per worker (the per-process build), timed."""
-    started = time.perf_counter()
-    timed_sweep(problem, X[: CHUNK * engine.workers], engine, folder)[0]
-    return time.perf_counter() - started
+def single_threaded() -> int:
+    """In a worker: CasADi maps on one thread (``busopt.batch.THREADS``, read at every call)."""
+    import busopt.batch
+
+    busopt.batch.THREADS = 1
+    return busopt.batch.THREADS
+
+
+@contextlib.contextmanager
+def dask_default_cluster(workers: int):
+    """A LocalCluster with Dask's own nanny environment (MALLOC_TRIM_THRESHOLD_ set)."""
+    import dask
+    import distributed
+
+    with dask.config.set({"distributed.worker.profile.enabled": False}):
+        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=":0")
+    with cluster, distributed.Client(cluster) as client:
+        yield DaskEngine(client, f"LocalCluster of {workers} workers, Dask's environment")
+
+
+def open_cases(stack: contextlib.ExitStack, quick: bool) -> dict:
+    """The engines of every case, opened (the Dask-environment one last: its nanny leaks the variable)."""
+    cases = {"in-process": stack.enter_context(open_engine()),
+             "cluster-1": stack.enter_context(open_engine(workers=1)),
+             "cluster-2": stack.enter_context(open_engine(workers=2))}
+    if not quick:
+        cases["cluster-2-single"] = stack.enter_context(open_engine(workers=2))
+        assert set(cases["cluster-2-single"].client.run(single_threaded).values()) == {1}
+        cases["cluster-1-dask-env"] = stack.enter_context(dask_default_cluster(1))
+    return cases
 
 
 def noop(x):
@@ -139,49 +178,83 @@ def serialize_against_rebuild() -> dict:
             "faster": "rebuild" if build <= load else "deserialize"}
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true")
+def measure(problem, X, rounds: int, quick: bool, tmp: Path) -> dict:
+    """Every case timed ``rounds`` times in turns (best wall kept, its CPU with it); rows checked."""
+    result = {}
+    with contextlib.ExitStack() as stack:
+        engines = open_cases(stack, quick)
+        for name, engine in engines.items():
+            timed_sweep(problem, X[: CHUNK * engine.workers], engine, tmp / f"warm-{name}")
+        for round_ in range(rounds):
+            for name, engine in engines.items():
+                case = timed_sweep(problem, X, engine, tmp / f"{name}-{round_}")
+                case["load_average"] = os.getloadavg()[0]
+                if name not in result or case["seconds"] < result[name]["seconds"]:
+                    result[name] = {**case, "crossings_per_s": X.shape[0] / case["seconds"]}
+                _same_rows(load(tmp / f"{name}-{round_}"), load(tmp / "in-process-0"))
+        result["cluster-2"]["per_task_overhead_ms"] = per_task_overhead(engines["cluster-2"])
+    return result
+
+
+def _same_rows(a, b) -> None:
+    for column in a.columns:
+        x, y = a[column].to_numpy(), b[column].to_numpy()
+        assert (x.view(np.int64) == y.view(np.int64)).all() if x.dtype.kind == "f" else (x == y).all(), column
+
+
+def ratios(cases: dict) -> dict:
+    one, two, alone = cases["cluster-1"], cases["cluster-2"], cases["in-process"]
+    out = {"speedup_2_over_1": two["crossings_per_s"] / one["crossings_per_s"],
+           "overhead_1_vs_in_process": one["seconds"] / alone["seconds"] - 1,
+           "cpu_overhead_1_vs_in_process": one["cpu_s"] / alone["cpu_s"] - 1}
+    if "cluster-1-dask-env" in cases:
+        dask_env = cases["cluster-1-dask-env"]
+        out["dask_env_slowdown"] = dask_env["seconds"] / one["seconds"]
+        out["dask_env_cpu_ratio"] = dask_env["cpu_s"] / one["cpu_s"]
+    if "cluster-2-single" in cases:
+        out["single_threaded_2_vs_in_process"] = alone["seconds"] / cases["cluster-2-single"]["seconds"]
+    return out
+
+
+def report(result: dict) -> None:
+    for name, case in result["cases"].items():
+        print(f"{name:19s} {case['seconds']:8.2f} s  {case['crossings_per_s']:8.0f} crossings/s  CPU {case['cpu_s']:7.2f} s"
+              f"  (load {case['load_average']:.1f})")
+    r = result["ratios"]
+    print(f"2 workers / 1 worker: {r['speedup_2_over_1']:.2f}x (goal >= 1.7); cluster-1 against in-process "
+          f"{100 * r['overhead_1_vs_in_process']:+.1f} % wall, {100 * r['cpu_overhead_1_vs_in_process']:+.1f} % CPU "
+          f"(goal <= 10 %); Dask no-op round trip {result['cases']['cluster-2']['per_task_overhead_ms']:.2f} ms/task")
+    if "dask_env_slowdown" in r:
+        print(f"Dask's nanny environment: {r['dask_env_slowdown']:.2f}x wall, {r['dask_env_cpu_ratio']:.2f}x CPU; "
+              f"2 single-threaded workers against in-process: {r['single_threaded_2_vs_in_process']:.2f}x")
+    if "serialize" in result:
+        s = result["serialize"]
+        print(f"stacked function: build {s['build_s']:.2f} s, serialize {s['serialize_s']:.3f} s, deserialize "
+              f"{s['deserialize_s']:.2f} s ({s['bytes'] / 1e3:.0f} kB): {s['faster']} is faster")
+    print(f"load {result['load_average']} -> {result['load_average_after']}")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument("--quick", action="store_true", help="128 crossings, 3 cases, one round (a test runs it)")
     parser.add_argument("--json", action="store_true")
-    args = parser.parse_args()
-    n = 640 if args.quick else 10_000
-    problem, X = problem_and_rows(n)
-    n = X.shape[0]
-    result = {"crossings": n, "chunk": CHUNK, "cases": {}, "load_average": os.getloadavg()}
+    parser.add_argument("--rounds", type=int, default=None, help="turns of every case (default 2; --quick 1)")
+    args = parser.parse_args(argv)
+    problem, X = problem_and_rows(128 if args.quick else 10_000)
+    rounds = args.rounds or (1 if args.quick else 2)
+    result = {"crossings": int(X.shape[0]), "chunk": CHUNK, "rounds": rounds, "load_average": os.getloadavg()}
     with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        engines = [("in-process", {}), ("cluster-1", {"workers": 1}), ("cluster-2", {"workers": 2})]
-        for name, kwargs in engines:
-            with open_engine(**kwargs) as engine:
-                build = warm(problem, X, engine, tmp / f"warm-{name}")
-                seconds, busy = timed_sweep(problem, X, engine, tmp / name)
-                case = {"seconds": seconds, "crossings_per_s": n / seconds, "warm_up_s": build,
-                        "task_compute_s": busy}
-                if name == "cluster-2":
-                    case["per_task_overhead_ms"] = per_task_overhead(engine)
-                result["cases"][name] = case
-    cases = result["cases"]
-    result["speedup_2_over_1"] = cases["cluster-2"]["crossings_per_s"] / cases["cluster-1"]["crossings_per_s"]
-    result["overhead_1_vs_in_process"] = cases["cluster-1"]["seconds"] / cases["in-process"]["seconds"] - 1
-    result["per_task_s"] = cases["cluster-1"]["seconds"] / -(-n // CHUNK)
-    result["serialize"] = serialize_against_rebuild()
+        result["cases"] = measure(problem, X, rounds, args.quick, Path(tmp))
+    result["ratios"] = ratios(result["cases"])
+    if not args.quick:
+        result["serialize"] = serialize_against_rebuild()
     result["load_average_after"] = os.getloadavg()
-    result["goals"] = {"speedup_2_over_1 >= 1.7": result["speedup_2_over_1"] >= 1.7,
-                       "overhead_1_vs_in_process <= 0.10": result["overhead_1_vs_in_process"] <= 0.10}
+    result["goals"] = {"speedup_2_over_1 >= 1.7": result["ratios"]["speedup_2_over_1"] >= 1.7,
+                       "overhead_1_vs_in_process <= 0.10": result["ratios"]["overhead_1_vs_in_process"] <= 0.10}
     if args.json:
         print(json.dumps(result, indent=2))
     else:
-        for name, case in cases.items():
-            print(f"{name:12s} {case['seconds']:8.2f} s  {case['crossings_per_s']:8.0f} crossings/s  "
-                  f"(warm-up {case['warm_up_s']:.1f} s, tasks' own compute {case['task_compute_s']:.2f} s)")
-        s = result["serialize"]
-        print(f"2 workers / 1 worker: {result['speedup_2_over_1']:.2f}x (goal >= 1.7); cluster-1 overhead against "
-              f"in-process {100 * result['overhead_1_vs_in_process']:+.1f} % (goal <= 10 %); per task "
-              f"{1e3 * result['per_task_s']:.0f} ms, Dask no-op round trip "
-              f"{cases['cluster-2']['per_task_overhead_ms']:.2f} ms/task")
-        print(f"stacked function: build {s['build_s']:.2f} s, serialize {s['serialize_s']:.3f} s, deserialize "
-              f"{s['deserialize_s']:.2f} s ({s['bytes'] / 1e3:.0f} kB): {s['faster']} is faster; load "
-              f"{result['load_average']} -> {result['load_average_after']}")
+        report(result)
     return 0
 
 

@@ -130,16 +130,18 @@ def sampler(problem: SweepProblem) -> CrossingSampler:
 
 @dataclass(frozen=True)
 class ChunkResult:
-    """The outcome of one chunk: ``values (n, K)`` (NaN where failed), ``errors`` ('' where ok), seconds."""
+    """The outcome of one chunk: ``values (n, K)`` (NaN where failed), ``errors`` ('' where ok), the
+    wall ``seconds`` and the CPU seconds ``cpu`` of its process (all threads) while it ran."""
 
     values: np.ndarray
     errors: tuple
     seconds: float
+    cpu: float = 0.0
 
 
 def evaluate_chunk(problem: SweepProblem, X: np.ndarray) -> ChunkResult:
     """The outputs of the rows ``X (n, D)``; a row CVODES fails on is recorded, not raised."""
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     s = sampler(problem)
     try:
         values, errors = s.evaluate(X), ("",) * X.shape[0]
@@ -154,7 +156,7 @@ def evaluate_chunk(problem: SweepProblem, X: np.ndarray) -> ChunkResult:
                 text = str(err).splitlines()[-1] if str(err) else ""
                 errors[i] = text if isinstance(err, RuntimeError) else f"{type(err).__name__}: {text}"
         errors = tuple(errors)
-    return ChunkResult(values, errors, time.perf_counter() - started)
+    return ChunkResult(values, errors, time.perf_counter() - started, time.process_time() - cpu)
 
 
 def run_task(payload: bytes, X: np.ndarray) -> ChunkResult:
@@ -283,6 +285,6 @@ def open_engine(workers: int | None = None, scheduler: str | None = None, timeou
         raise ParameterError(f"--workers = {workers!r} must be a whole number >= 1")
     with require("dask").config.set(WORKER_CONFIG):
         cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                           dashboard_address=":0" if _has_bokeh() else None)
+                                           dashboard_address=":0")  # a free port: never another cluster's
     with cluster, distributed.Client(cluster) as client:
         yield DaskEngine(client, f"LocalCluster of {workers} workers")

@@ -31,9 +31,9 @@ class SweepSummary:
     crossings_per_second : float
         Crossings evaluated in this run (rows x roads) per second of wall time.
     engine : str
-    task_seconds : float
-        The tasks' own compute time summed over the workers [s] (against ``seconds x workers``:
-        how busy the engine kept them).
+    task_seconds, task_cpu_seconds : float
+        The tasks' own wall time and their processes' CPU time, summed over the workers [s]
+        (against ``seconds x workers``: how busy the engine kept them).
     """
 
     rows: int
@@ -44,12 +44,13 @@ class SweepSummary:
     crossings_per_second: float
     engine: str
     task_seconds: float = 0.0
+    task_cpu_seconds: float = 0.0
 
     def to_dict(self) -> dict:
         return {"rows": self.rows, "failed": self.failed, "skipped_stored_rows": self.skipped, "chunks": self.chunks,
                 "seconds": self.seconds, "crossings_per_second": self.crossings_per_second, "engine": self.engine,
-                "task_seconds": self.task_seconds,
-                "units": {"seconds": "s", "crossings_per_second": "1/s", "task_seconds": "s"}}
+                "task_seconds": self.task_seconds, "task_cpu_seconds": self.task_cpu_seconds,
+                "units": {"seconds": "s", "crossings_per_second": "1/s", "task_seconds": "s", "task_cpu_seconds": "s"}}
 
 
 def sweep_config(problem: SweepProblem, columns: tuple, X: np.ndarray, chunk: int) -> dict:
@@ -80,7 +81,7 @@ def run_sweep(problem: SweepProblem, X: np.ndarray, store: Store, engine, *, chu
     outputs, roads = sampler(problem).outputs, len(problem.routes)
     todo, names, skipped = _tasks(store, X, chunk)
     store.begin()
-    started, told, done, failed, busy = time.perf_counter(), 0.0, 0, 0, 0.0
+    started, told, done, failed, busy, cpu = time.perf_counter(), 0.0, 0, 0, 0.0, 0.0
     if skipped:
         progress(f"sweep: {skipped} of {X.shape[0]} rows already stored, {X.shape[0] - skipped} to go")
     for count, (first, result) in enumerate(engine.map(problem, todo), start=1):
@@ -88,7 +89,7 @@ def run_sweep(problem: SweepProblem, X: np.ndarray, store: Store, engine, *, chu
         store.write_chunk(names[first], first, problem.parameters, rows, outputs, result.values, result.errors)
         done += rows.shape[0]
         failed += sum(1 for e in result.errors if e)
-        busy += result.seconds
+        busy, cpu = busy + result.seconds, cpu + result.cpu
         now = time.perf_counter() - started
         if count == 1 or count == len(todo) or now - told >= PROGRESS_EVERY:
             told, rate = now, done / max(now, 1e-9)
@@ -97,6 +98,6 @@ def run_sweep(problem: SweepProblem, X: np.ndarray, store: Store, engine, *, chu
                      f"{rate * roads:.0f} crossings/s, ETA {eta:.0f} s")
     seconds = time.perf_counter() - started
     summary = SweepSummary(int(X.shape[0]), failed, skipped, len(todo), seconds, done * roads / max(seconds, 1e-9),
-                           engine.name, busy)
+                           engine.name, busy, cpu)
     store.write_summary(summary.to_dict())
     return summary
