@@ -365,3 +365,53 @@ def test_workers_alone_means_one_worker_per_core():
     assert parse(["sweep", "--workers"]).workers == (os.cpu_count() or 1)
     assert parse(["sweep", "--workers", "3"]).workers == 3 and parse(["sweep"]).workers is None
     assert parse(["sensitivity", "--workers"]).workers == (os.cpu_count() or 1)
+
+
+def test_the_cluster_s_workers_run_without_dask_s_malloc_trim_threshold(cluster):
+    """Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536, which made every task ~1.3x slower (page
+    faults on every large array): busopt's LocalCluster leaves it unset; other clusters are warned."""
+    from busopt.sweep.engine import environment, trim_warning
+
+    assert set(cluster.client.run(environment, "MALLOC_TRIM_THRESHOLD_").values()) == {None}
+    assert cluster.warning is None and trim_warning({"a": None}) is None
+    text = trim_warning({"tcp://a": "65536", "tcp://b": None})
+    assert text.startswith("1 of 2 workers run with MALLOC_TRIM_THRESHOLD_=65536") and "\n" not in text
+
+
+@pytest.mark.parametrize("m, inertia, kf, kr", [(12000.0, 1.5e5, 1.5e5, 1.5e5), (1e-300, 1.5e5, 1.5e5, 1.5e5),
+                                                (5e-324, 1.5e5, 1e9, 1e9), (1e6, 1e8, 1e-300, 1e9), (1e-300, 1e8, 1e-3, 1e9)])
+def test_the_halfcar_frequency_estimate_holds_at_extreme_rows(m, inertia, kf, kr):
+    """The eigenvalues of M^-1 K against the textbook roots in 800-digit decimals (a sweep row of
+    1e-300 kg overflowed the float roots' square and then took the square root of NaN)."""
+    import decimal
+    import warnings
+
+    from busopt.models.halfcar import _eigenvalues
+
+    with decimal.localcontext(decimal.Context(prec=800, Emax=10**6, Emin=-10**6)):
+        m_, i_, b_, c_, kf_, kr_ = (decimal.Decimal(x) for x in (m, inertia, 4.0, 5.0, kf, kr))
+        a11, a22 = (kf_ + kr_) / m_, (kf_ * b_ * b_ + kr_ * c_ * c_) / i_
+        disc = ((a11 - a22) ** 2 + 4 * (kf_ * b_ - kr_ * c_) ** 2 / (m_ * i_)).sqrt()
+        want = [(a11 + a22 - disc) / 2, (a11 + a22 + disc) / 2]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = _eigenvalues(m, inertia, 4.0, 5.0, kf, kr)
+    for g, w in zip(got, want):
+        if w > decimal.Decimal(np.finfo(float).max):
+            assert g == np.inf  # the root exceeds the float range: inf, never NaN or an error
+        else:
+            assert abs(float(w) / g - 1) < 1e-14
+
+
+def test_bench_sweep_quick_runs_and_reports_its_ratios():
+    """benchmarks/bench_sweep.py --quick: every case's rows equal the in-process rows (it asserts
+    that itself), and the ratios come out of the measured times (no goal is asserted here)."""
+    from conftest import run_benchmark_quick
+
+    report = run_benchmark_quick("bench_sweep.py")
+    cases = report["cases"]
+    assert report["crossings"] == 128 and set(cases) == {"in-process", "cluster-1", "cluster-2"}
+    assert all(c["seconds"] > 0 and c["cpu_s"] > 0 and c["crossings_per_s"] == 128 / c["seconds"] for c in cases.values())
+    ratios = report["ratios"]
+    assert ratios["speedup_2_over_1"] == pytest.approx(cases["cluster-2"]["crossings_per_s"] / cases["cluster-1"]["crossings_per_s"])
+    assert ratios["overhead_1_vs_in_process"] == pytest.approx(cases["cluster-1"]["seconds"] / cases["in-process"]["seconds"] - 1)
