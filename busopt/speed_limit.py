@@ -132,21 +132,58 @@ def _scan_criterion(crossing: Crossing, buses: list, seats, speeds, metric: str,
     return out
 
 
-def _refine_crossings(fun, lo, hi, f_lo, f_hi, tolerance: float, max_iterations: int):
+def _interpolated_root(points, a: float, b: float, fallback: float) -> float:
+    """The root in ``[a, b]`` of the polynomial through ``points`` ((v, f) pairs, 2 to 4 of them,
+    distinct v) nearest ``fallback``; ``fallback`` when it has none there."""
+    v = np.array([p[0] for p in points])
+    f = np.array([p[1] for p in points])
+    centre, scale = 0.5 * (a + b), max(np.ptp(v), 1e-300)
+    with np.errstate(all="ignore"):
+        coefficients = np.polyfit((v - centre) / scale, f, v.size - 1)
+        roots = centre + scale * np.roots(coefficients)
+    real = roots[np.isfinite(roots) & (np.abs(roots.imag) <= 1e-9 * scale)].real
+    inside = real[(real >= a) & (real <= b)]
+    return float(inside[np.argmin(np.abs(inside - fallback))]) if inside.size else fallback
+
+
+def _trials(lo, hi, f_lo, f_hi, true, extra, bisect) -> np.ndarray:
+    """The next estimate of every bracket's crossing: the root inside it of the polynomial through
+    its ends (their values ``true``) and its ``extra`` points (the other point of its last pair, or
+    the scan's values beside it), else the regula-falsi estimate on the Illinois-weighted ``f_lo``,
+    ``f_hi``; the midpoint where ``bisect``."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        secant = lo - f_lo * (hi - lo) / (f_hi - f_lo)
+    out = np.where(np.isfinite(secant), secant, 0.5 * (lo + hi))
+    for i in range(lo.size):
+        if bisect[i]:
+            out[i] = 0.5 * (lo[i] + hi[i])
+        elif extra[i]:
+            points = [(lo[i], true[0][i]), (hi[i], true[1][i])] + [p for p in extra[i] if p[0] not in (lo[i], hi[i])]
+            out[i] = _interpolated_root(points, min(lo[i], hi[i]), max(lo[i], hi[i]), out[i])
+    return out
+
+
+def _refine_crossings(fun, lo, hi, f_lo, f_hi, tolerance: float, max_iterations: int, extra=None):
     """Shrink brackets ``[lo, hi]`` (``fun <= 0`` at ``lo``, ``> 0`` at ``hi``, either order) to
     ``tolerance``, all together.
 
-    Each step takes the regula-falsi estimate of every open bracket (Illinois-modified: the value
-    at an end kept twice in a row is halved; bisection where two steps did not halve the bracket)
-    and evaluates a *pair* of points 0.9 ``tolerance`` apart centred on it, all pairs in one mapped
-    call. When the estimate is within 0.45 ``tolerance`` of the crossing the pair straddles it and
-    the bracket is closed in that step; on two threads a pair costs about one evaluation (on the
-    default road: 2 steps instead of 4).
+    Each step estimates the crossing of every open bracket (:func:`_trials`: the root of the
+    polynomial through the bracket's ends and the points beside them, ``extra`` (a sequence of
+    (v, f) pairs per bracket, e.g. the scan's neighbours) on the first step and the other point of
+    the last pair after it; regula falsi, Illinois-modified, where it has no root inside; bisection
+    where two steps did not halve the bracket) and evaluates a *pair* of points 0.9 ``tolerance``
+    apart centred on it, all pairs in one mapped call. When the estimate is within 0.45
+    ``tolerance`` of the crossing the pair straddles it and the bracket is closed in that step; on
+    two threads a pair costs about one evaluation. A pair that falls on one side gives the local
+    slope, so the next estimate is nearly exact. Whatever the estimates, the bracket only shrinks
+    around a sign change of ``fun``: they change the number of steps, not the result's guarantee.
 
     Returns the admissible ends, the inadmissible ends and the number of batched evaluations.
     """
     lo, hi = np.array(lo, float), np.array(hi, float)
     f_lo, f_hi = np.array(f_lo, float), np.array(f_hi, float)
+    true = [f_lo.copy(), f_hi.copy()]  # the values at lo and hi (f_lo, f_hi are Illinois-weighted)
+    extra = [tuple(e) for e in extra] if extra is not None else [()] * lo.size
     moved = np.zeros(lo.size, int)  # +1: the admissible end moved last, -1: the other end
     width_before = np.full(lo.size, np.inf)
     half = 0.45 * tolerance
@@ -156,13 +193,10 @@ def _refine_crossings(fun, lo, hi, f_lo, f_hi, tolerance: float, max_iterations:
         active = width > tolerance
         if not active.any():
             break
-        with np.errstate(divide="ignore", invalid="ignore"):
-            trial = lo - f_lo * (hi - lo) / (f_hi - f_lo)
-        bisect = ~np.isfinite(trial)
+        bisect = np.zeros(lo.size, bool)
         if it % 2 == 0:
-            bisect |= width > 0.5 * width_before
-            width_before = width.copy()
-        trial = np.where(bisect, 0.5 * (lo + hi), trial)
+            bisect, width_before = width > 0.5 * width_before, width.copy()
+        trial = _trials(lo, hi, f_lo, f_hi, true, extra, bisect)
         # Centre the pair at least tolerance/2 inside the bracket: both points lie strictly inside.
         a, b = np.minimum(lo, hi), np.maximum(lo, hi)
         centre = np.clip(trial, a + 0.5 * tolerance, b - 0.5 * tolerance)
@@ -174,7 +208,7 @@ def _refine_crossings(fun, lo, hi, f_lo, f_hi, tolerance: float, max_iterations:
         for j, i in enumerate(idx):
             f_near, f_far = values[j], values[j + idx.size]
             if f_near > 0:  # the crossing lies between lo and the near point: hi moves
-                hi[i], f_hi[i] = near[j], f_near
+                hi[i], f_hi[i], true[1][i], extra[i] = near[j], f_near, f_near, ((far[j], f_far),)
                 if moved[i] == -1:
                     f_lo[i] *= 0.5
                 moved[i] = -1
@@ -182,7 +216,7 @@ def _refine_crossings(fun, lo, hi, f_lo, f_hi, tolerance: float, max_iterations:
                 lo[i], f_lo[i], hi[i], f_hi[i] = near[j], f_near, far[j], f_far
                 moved[i] = 0
             else:  # beyond the far point: lo moves
-                lo[i], f_lo[i] = far[j], f_far
+                lo[i], f_lo[i], true[0][i], extra[i] = far[j], f_far, f_far, ((near[j], f_near),)
                 if moved[i] == +1:
                     f_hi[i] *= 0.5
                 moved[i] = +1
@@ -265,7 +299,9 @@ def _band_edges(fun, speeds, crit, limit: float, ok, change, settings: SpeedLimi
     hi = np.where(ok[change], speeds[change + 1], speeds[change])
     f_lo = np.where(ok[change], crit[change], crit[change + 1]) - limit
     f_hi = np.where(ok[change], crit[change + 1], crit[change]) - limit
-    edges, _, steps = _refine_crossings(fun, lo, hi, f_lo, f_hi, settings.tolerance, settings.max_iterations)
+    # The scan's values beside each bracket: with its ends, a cubic whose root is the first estimate.
+    extra = [tuple((speeds[k], crit[k] - limit) for k in (c - 1, c + 2) if 0 <= k < speeds.size) for c in change]
+    edges, _, steps = _refine_crossings(fun, lo, hi, f_lo, f_hi, settings.tolerance, settings.max_iterations, extra)
     return edges, steps
 
 
