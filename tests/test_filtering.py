@@ -25,6 +25,7 @@ from busopt.peaks import hermite_peak
 from busopt.phases import SolverOptions
 from busopt.road import Hump, Route, Table
 from busopt.weighting import weighting_response, weighting_state_space
+from conftest import run_benchmark_quick
 
 
 @pytest.mark.parametrize("x", [0.0, 1e-9, 0.3 - 0.2j, -0.99 + 0.1j, 1.2 + 0.4j, -3.0 + 2.0j, -44.4 + 44.4j, 5.0])
@@ -184,3 +185,18 @@ def test_a_repeated_batch_is_remembered_and_handed_out_as_a_copy():
     other = crossing.evaluate(vector, [3.0, 4.5], ("ddz_front", "jerk_front"))
     row = crossing.rows["ddz_front"]
     assert np.all(other[row, 0] == again[row, 0]) and not np.allclose(other[row, 1], again[row, 1])
+
+
+def test_bench_filtered_work_precision_quick_mode():
+    """``benchmarks/bench_filtered_work_precision.py --quick``: both methods at both tolerances,
+    finite times, and the stack at least as accurate as one crossing at a time (it runs 100x
+    tighter); the 0.05 m grid's own floor against the 5 mm grid is the same for both."""
+    result = run_benchmark_quick("bench_filtered_work_precision.py")
+    points = result["points"]
+    assert [p["reltol"] for p in points["stacked"]] == [p["reltol"] for p in points["one at a time"]] == [1e-6, 1e-9]
+    for stacked, single in zip(points["stacked"], points["one at a time"]):
+        assert math.isfinite(stacked["ms_per_crossing"]) and math.isfinite(single["ms_per_crossing"])
+        assert stacked["worst_rel_peak_error"] <= max(single["worst_rel_peak_error"], 1e-9)
+        assert stacked["fine_error"] <= 2 * result["floor_grid_vs_fine"] + 1e-6
+    assert points["stacked"][-1]["worst_rel_peak_error"] < 1e-8  # measured 1.3e-10 at reltol 1e-9
+    assert all(math.isfinite(r["single_over_stacked"]) for r in result["at_equal_error"])

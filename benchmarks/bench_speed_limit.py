@@ -1,0 +1,165 @@
+#!/usr/bin/env python
+"""One speed limit (``speed_limits()``, ``halfcar``, peak |a|): where its time goes, against the
+previous root finding in the same process, and against brute force.
+
+Cases (default settings: 1-20 m/s, scan step 0.25 m/s, tolerance 0.01 m/s; default
+``SolverOptions``; flat tail 20 m):
+
+``paper``
+    The Yutong ZK6105 (undamped) over the paper's cosine section (h 0.03 m, s 10.6 m, 2 periods),
+    peak |a| <= 0.5 m/s^2 at the default seats.
+``city-hump``
+    city-bus-12m over a 75 mm x 3.7 m round-top hump, peak |a| <= 0.5 g.
+
+Per case, timed interleaved (median of warm runs; ``baseline.py``), the remembered batches cleared
+before every call:
+
+``current``
+    ``speed_limits()`` as it is.
+``regula falsi``
+    The same with the root finding's estimates from the bracket ends only (Illinois regula falsi,
+    bisection-safeguarded: the method before the interpolated estimates).
+
+and the breakdown of one call: the scan (speeds, ms) and each root-finding step (crossings, ms),
+from the engine's batch evaluations. Accuracy: the limit against a bisection to 1e-4 m/s on
+independent ``simulate()`` crossings at the same solver options (it must lie within the
+tolerance below the brute-force edge, and be comfortable there). Goal (issue 19): <= 20 ms.
+
+Usage::
+
+    python benchmarks/bench_speed_limit.py            # about a minute
+    python benchmarks/bench_speed_limit.py --quick --json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+for _p in (ROOT, ROOT / "benchmarks"):
+    if str(_p) not in sys.path:
+        sys.path.insert(0, str(_p))
+
+import numpy as np  # noqa: E402
+
+from baseline import time_interleaved  # noqa: E402
+from busopt import batch, speed_limit  # noqa: E402
+from busopt.bus import Bus  # noqa: E402
+from busopt.comfort import ComfortCriterion  # noqa: E402
+from busopt.road import CosineSection, Hump, Route  # noqa: E402
+from busopt.simulate import simulate  # noqa: E402
+from busopt.speed_limit_settings import SpeedLimitSettings  # noqa: E402
+
+GOAL_MS = 20.0
+TAIL = 20.0
+CASES = {
+    "paper": (Bus.yutong_zk6105(), Route.single(CosineSection(0.03, 10.6, 2), "paper section"), 0.5),
+    "city-hump": (Bus.city_bus_12m(), Route.single(Hump(0.075, 3.7), "75 mm hump"), 0.5 * 9.81),
+}
+
+
+def _call(bus, route, limit):
+    batch.forget_batches()  # a fresh scan every call
+    return speed_limit.speed_limits(bus, (route,), SpeedLimitSettings(), tail=TAIL,
+                                    criterion=ComfortCriterion("peak", limit))
+
+
+def _regula_falsi(bus, route, limit):
+    """``_call`` with the interpolated estimates switched off (their fallback is regula falsi)."""
+    interpolated = speed_limit._interpolated_root
+    speed_limit._interpolated_root = lambda points, a, b, fallback: fallback
+    try:
+        return _call(bus, route, limit)
+    finally:
+        speed_limit._interpolated_root = interpolated
+
+
+def breakdown(bus, route, limit) -> list:
+    """``[(crossings, reltol, ms)]`` of every batch evaluation of one call, in order."""
+    log, evaluate = [], batch.Crossing._evaluate
+
+    def timed(self, buses, speeds, index, stacked):
+        t0 = time.perf_counter()
+        out = evaluate(self, buses, speeds, index, stacked)
+        log.append((int(speeds.size), self.options.reltol, 1e3 * (time.perf_counter() - t0)))
+        return out
+
+    batch.Crossing._evaluate = timed
+    try:
+        _call(bus, route, limit)
+    finally:
+        batch.Crossing._evaluate = evaluate
+    return log
+
+
+def _criterion(bus, route, v: float) -> float:
+    """Max refined peak |a| over the default seats of one independent simulation."""
+    seats = bus.default_seats()
+    res = simulate(bus, route, float(v), seats=seats, tail=TAIL)
+    return max(res.peak(f"seat@{s}", "acceleration") for s in seats)
+
+
+def brute_edge(bus, route, limit, guess: float, width: float = 0.05) -> float:
+    """The first crossing of the threshold near ``guess`` by bisection on independent simulations."""
+    lo, hi = guess - width, guess + width
+    assert _criterion(bus, route, lo) <= limit < _criterion(bus, route, hi), "bracket the brute force"
+    while hi - lo > 1e-4:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _criterion(bus, route, mid) <= limit else (lo, mid)
+    return lo
+
+
+def case(name: str, repeats: int) -> dict:
+    bus, route, limit = CASES[name]
+    found = {"current": _call(bus, route, limit), "regula falsi": _regula_falsi(bus, route, limit)}  # builds
+    calls = {"current": lambda: _call(bus, route, limit), "regula falsi": lambda: _regula_falsi(bus, route, limit)}
+    times = time_interleaved(calls, repeats, 0.0, min(repeats, 3))
+    cpu0 = time.process_time()
+    for _ in range(repeats):
+        _call(bus, route, limit)
+    out = {"cpu_ms_current": 1e3 * (time.process_time() - cpu0) / repeats, "tolerance": SpeedLimitSettings().tolerance}
+    edge = brute_edge(bus, route, limit, found["current"].roads[0].recommended_limit)
+    out["brute_force_edge"] = edge
+    for method, result in found.items():
+        road = result.roads[0]
+        out[method] = {"median_ms": 1e3 * float(np.median(times[method])), "min_ms": 1e3 * min(times[method]),
+                       "repeats": len(times[method]), "limit": road.recommended_limit, "crossings": road.evaluations,
+                       "below_brute_force_by": edge - road.recommended_limit,
+                       "criterion_at_limit": _criterion(bus, route, road.recommended_limit)}
+    out["steps"] = [{"crossings": n, "reltol": r, "ms": ms} for n, r, ms in breakdown(bus, route, limit)]
+    out["speedup"] = out["regula falsi"]["median_ms"] / out["current"]["median_ms"]
+    return out
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="3 repeats (for the tests)")
+    parser.add_argument("--json", action="store_true", help="print the results as JSON instead of the summary")
+    args = parser.parse_args(argv)
+    repeats = 3 if args.quick else 20
+    result = {"goal": f"one speed limit <= {GOAL_MS:g} ms", "load_average": list(os.getloadavg()),
+              "cases": {name: case(name, repeats) for name in CASES}}
+    result["pass"] = all(c["current"]["median_ms"] <= GOAL_MS for c in result["cases"].values())
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return result
+    print(f"load average {result['load_average'][0]:.1f}")
+    for name, c in result["cases"].items():
+        print(f"{name}: brute-force edge {c['brute_force_edge']:.4f} m/s")
+        for method in ("current", "regula falsi"):
+            m = c[method]
+            print(f"  {method:12s} {m['median_ms']:6.1f} ms (min {m['min_ms']:.1f}), limit {m['limit']:.4f} m/s "
+                  f"({m['below_brute_force_by']:+.4f} below the edge), {m['crossings']} crossings")
+        print("  one call: " + ", ".join(f"{s['crossings']} x {s['reltol']:g}: {s['ms']:.1f} ms" for s in c["steps"]))
+        print(f"  current is {c['speedup']:.2f}x the regula falsi; CPU {c['cpu_ms_current']:.1f} ms a call")
+    print("goal:", result["goal"], "->", "met" if result["pass"] else "not met")
+    return result
+
+
+if __name__ == "__main__":
+    main()
