@@ -33,7 +33,7 @@ from .peaks import hermite_peak
 from .comfort import running_rms
 from .filtering import GAUSS_NODES, filter_samples
 from .phases import crossing_inputs, exposure_phases, plan_phases
-from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, stacked_crossing_function, step_key
+from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, stacked_batch, step_key
 
 __all__ = [
     "THREADS",
@@ -211,14 +211,9 @@ def _batch(function, rows: tuple, n: int) -> _Batch:
         return _new_batch(function, rows, n)
 
 
-@functools.lru_cache(maxsize=64)
-def _new_stacked_batch(model: str, structure: tuple, key: tuple, size: int, rows: tuple, n_stacks: int):
-    return StackedBatch(stacked_crossing_function(model, structure, key, size, rows), size, n_stacks, THREADS)
-
-
 def _stacked_batch(model: str, structure: tuple, key: tuple, size: int, rows: tuple, n_stacks: int) -> StackedBatch:
-    with BUILD_LOCK:
-        return _new_stacked_batch(model, structure, key, size, rows, n_stacks)
+    with BUILD_LOCK:  # cached in busopt.stack
+        return stacked_batch(model, structure, key, size, rows, n_stacks, THREADS, BUILD_LOCK)
 
 
 @functools.lru_cache(maxsize=64)

@@ -211,18 +211,24 @@ def hump_speed_limits(buses, criteria, names=None, *, settings: SpeedLimitSettin
     progress = progress or (lambda message: None)
     entries = [standard_hump(n) for n in (names or CATALOGUE)]
     routes = [Route.single(e.feature, e.name) for e in entries]
-    records, evaluations, seconds = [], 0, 0.0
-    for bus_name, load_case, bus in buses:
-        for criterion in criteria:
-            progress(f"humps: {bus_name} ({load_case}), {criterion.describe()}")
-            run = dataclasses.replace(settings, metric=criterion.metric, limit=criterion.limit,
-                                      passes=criterion.passes)
-            result = speed_limits(bus, routes, run, model=model, tail=tail, options=options, criterion=criterion,
-                                  seats=(seats or {}).get(bus_name))
-            evaluations, seconds = evaluations + result.evaluations, seconds + result.seconds
-            records += [HumpRecord(e.name, bus_name, load_case, criterion.describe(), criterion.metric,
-                                   criterion.limit, road.recommended_limit, road.limited_by, e.published_speed_kmh)
-                        for e, road in zip(entries, result.roads)]
+    found, evaluations, seconds = {}, 0, 0.0
+    for b, (bus_name, load_case, bus) in enumerate(buses):
+        progress(f"humps: {bus_name} ({load_case}), {len(criteria)} criteria")
+        # Hump by hump, every criterion in turn: their scans read the same crossings, which the
+        # batches remember (busopt.batch: a few at a time), so each hump's scan runs once.
+        for entry, route in zip(entries, routes):
+            for c, criterion in enumerate(criteria):
+                run = dataclasses.replace(settings, metric=criterion.metric, limit=criterion.limit,
+                                          passes=criterion.passes)
+                result = speed_limits(bus, [route], run, model=model, tail=tail, options=options,
+                                      criterion=criterion, seats=(seats or {}).get(bus_name))
+                evaluations, seconds = evaluations + result.evaluations, seconds + result.seconds
+                road = result.roads[0]
+                found[b, c, entry.name] = HumpRecord(
+                    entry.name, bus_name, load_case, criterion.describe(), criterion.metric, criterion.limit,
+                    road.recommended_limit, road.limited_by, entry.published_speed_kmh)
+    # The records in the table's order: bus (load case), criterion, hump.
+    records = [found[b, c, e.name] for b in range(len(buses)) for c in range(len(criteria)) for e in entries]
     if "tyre_force_front" in output_rows(get_model(model)):
         records = _with_tyre_loads(records, buses, entries, routes, model, tail, options)
     return HumpTable(tuple(records), model, tail, settings, evaluations, seconds)

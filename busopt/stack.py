@@ -47,9 +47,10 @@ import casadi as ca
 import numpy as np
 
 from . import interrupt
-from .crossing import phase_equations
+from .crossing import model_output_row, phase_equations
 from .models import get_model
-from .models.common import RoadInput, output_rows, unpack, wheelbase
+from .models.common import RoadInput, output_rows, rate_name, unpack, wheelbase
+from .peaks import hermite_max
 
 __all__ = [
     "STACK_SIZE",
@@ -62,6 +63,10 @@ __all__ = [
     "plan",
     "member_order",
     "StackedBatch",
+    "CONTACT_PATH",
+    "LIFT_OFF_MARGIN",
+    "ContactStackedBatch",
+    "stacked_batch",
 ]
 
 #: Most crossings per stack. Beyond 50 little is gained (module docstring: 0.89 against 0.72 ms
@@ -108,9 +113,11 @@ def _options(integrator_key: tuple) -> dict:
 
 
 # Road input of the affine formulation: height and its first three derivatives along the road
-# [m, 1, 1/m, 1/m^2] under the front wheel, then under the rear wheel. Speed-free, so one
+# [m, 1, 1/m, 1/m^2] under the front wheel, then under the rear wheel, then a constant 1 that
+# carries the offsets (halfcar4's static tyre loads in its force rows). Speed-free, so one
 # evaluation per right-hand side serves every member of a stack.
 N_ROAD = 8
+N_INPUT = N_ROAD + 1
 
 
 def _road_derivatives(shape, start, theta, xw, behind) -> list:
@@ -123,7 +130,7 @@ def _road_derivatives(shape, start, theta, xw, behind) -> list:
 
 @functools.lru_cache(maxsize=None)
 def _road_function(front, rear) -> ca.Function:
-    """``(tau, r) -> u`` (N_ROAD): the road input of a phase, ``r = [x0, x1, front start, front
+    """``(tau, r) -> u`` (N_INPUT): the road input of a phase, ``r = [x0, x1, front start, front
     theta, rear start, rear theta, wheelbase]`` shared by every member."""
     sym = ca.MX if "profile" in front.key + rear.key else ca.SX
     n_r = 5 + front.n_params + rear.n_params
@@ -132,53 +139,80 @@ def _road_function(front, rear) -> ca.Function:
     i = 3 + front.n_params
     u = _road_derivatives(front, r[2], r[3:i], xw, 0) + _road_derivatives(rear, r[i], r[i + 1 : n_r - 1], xw, r[n_r - 1])
     u = ca.substitute(ca.vertcat(*u), xw, r[0] + tau * (r[1] - r[0]))
-    return ca.Function("road", [tau, r], [u])
+    return ca.Function("road", [tau, r], [ca.vertcat(u, 1)])
+
+
+def _affine_equations(model, in_contact: bool):
+    """The equations the affine path differentiates: the model's own, or (``in_contact``) the
+    in-contact equations of a nonsmooth model that declares its ``contact_rows``; None if neither."""
+    if not in_contact:
+        return None if getattr(model, "nonsmooth", False) else model.equations
+    return getattr(model, "equations_in_contact", None) if getattr(model, "contact_rows", None) else None
+
+
+def _phase_outputs(model, equations, X, u, bus, v):
+    """``(dX/dt, every output row, rows whose rates were taken)`` of one member on the road input
+    ``u``: the rows of :data:`busopt.crossing.OUTPUT_ROW`, then the model's own rows and their
+    rates (:func:`busopt.crossing.model_output_row`), the rates differentiated through the state
+    and along the road as :func:`busopt.crossing.phase_equations` does."""
+    road = RoadInput(u[0], v * u[1], v**2 * u[2], u[4], v * u[5], v**2 * u[6])
+    result = equations(X, road, unpack(model, bus))
+    dXdt, motion = result[0], result[1]
+    along = ca.vertcat(u[1], u[2], u[3], 0, u[5], u[6], u[7], 0, 0)  # du/dx, exact where a row reads u
+    rate = lambda e: ca.jtimes(e, X, dXdt) + v * ca.jtimes(e, u, along)  # noqa: E731
+    acc = ca.vertcat(motion.ddz_front, motion.ddz_rear)
+    outputs = ca.vertcat(motion.vertcat(), rate(acc), road.y_front, road.y_rear, road.dy_front, road.dy_rear)
+    own = ca.vertcat(*(result[2][name] for name in output_rows(model))) if output_rows(model) else ca.SX(0, 1)
+    if own.numel():
+        outputs = ca.vertcat(outputs, own, rate(own))
+    return dXdt, outputs, ca.vertcat(acc, own)
 
 
 @functools.lru_cache(maxsize=None)
-def affine_matrices(model_name: str, rows: tuple):
+def affine_matrices(model_name: str, rows: tuple, in_contact: bool = False):
     """The model as an affine system, or None when it is not one.
 
     Returns the SX function ``(bus, v, ell) -> (J, G^T, C, D^T)`` of one member on a phase of
     length ``ell`` [m]: ``dX/dtau = J X + G u`` and output ``rows`` ``Y = C X + D u`` (``u`` the
-    road input, :data:`N_ROAD`), ``J`` and ``C`` as their structural non-zeros. Outputs are
-    those of :func:`busopt.crossing.phase_equations`; the jerk is differentiated the same way,
-    through the state and along the road.
+    road input and a 1, :data:`N_INPUT`: the last columns of ``G`` and ``D`` are the offsets),
+    ``J`` and ``C`` as their structural non-zeros. Outputs are those of
+    :func:`busopt.crossing.phase_equations` (the model's own rows included); rates are
+    differentiated the same way, through the state and along the road. ``in_contact``: a
+    nonsmooth model's in-contact equations (``halfcar4``: exact while both tyres touch the road).
     """
     model = get_model(model_name)
-    if getattr(model, "nonsmooth", False) or output_rows(model):
-        return None  # a clipped contact is not affine; the affine outputs are the common rows only
+    equations = _affine_equations(model, in_contact)
+    if equations is None:
+        return None
     nx = len(model.states)
     X, bus, v, ell = ca.SX.sym("X", nx), ca.SX.sym("bus", len(model.parameters)), ca.SX.sym("v"), ca.SX.sym("ell")
-    u = ca.SX.sym("u", N_ROAD)
-    road = RoadInput(u[0], v * u[1], v**2 * u[2], u[4], v * u[5], v**2 * u[6])
-    dXdt, motion = model.equations(X, road, unpack(model, bus))
-    acc = ca.vertcat(motion.ddz_front, motion.ddz_rear)
-    along = ca.vertcat(u[1], u[2], u[3], 0, u[5], u[6], u[7], 0)  # du/dx, exact where acc reads u
-    jerk = ca.jtimes(acc, X, dXdt) + v * ca.jtimes(acc, u, along)
-    outputs = ca.vertcat(motion.vertcat(), jerk, road.y_front, road.y_rear, road.dy_front, road.dy_rear)
+    u = ca.SX.sym("u", N_INPUT)
+    dXdt, outputs, differentiated = _phase_outputs(model, equations, X, u, bus, v)
     outputs = outputs[list(rows)]
-    J, G = (ca.jacobian(dXdt, w) * (ell / v) for w in (X, u))
-    C, D = (ca.jacobian(outputs, w) for w in (X, u))
-    free = ca.vertcat(X, u)
-    if any(ca.depends_on(M, free) for M in (J, G, C, D)) or ca.depends_on(acc, ca.vertcat(u[3], u[7])):
+    free = ca.vertcat(X, u[:N_ROAD])
+    at_rest = {"ode": dXdt, "out": outputs}
+    at_rest = {k: ca.substitute(e, free, ca.DM.zeros(free.shape)) for k, e in at_rest.items()}
+    J, G = (ca.jacobian(dXdt, w) * (ell / v) for w in (X, u[:N_ROAD]))
+    C, D = (ca.jacobian(outputs, w) for w in (X, u[:N_ROAD]))
+    if any(ca.depends_on(M, free) for M in (J, G, C, D)) or ca.depends_on(differentiated, ca.vertcat(u[3], u[7])):
         return None
+    G, D = ca.horzcat(G, at_rest["ode"] * (ell / v)), ca.horzcat(D, at_rest["out"])
     nz = [ca.vertcat(*[M.nz[k] for k in range(M.nnz())]) for M in (J, C)]
     fn = ca.Function("affine", [bus, v, ell], [nz[0], G.T, nz[1], D.T], ["bus", "v", "ell"], ["J", "Gt", "C", "Dt"])
     return fn, J.sparsity(), C.sparsity()
 
 
 @functools.lru_cache(maxsize=None)
-def _affine_phase(model_name: str, front, rear, n_samples: int, key: tuple, size: int, rows: tuple):
+def _affine_phase(model_name: str, front, rear, n_samples: int, key: tuple, size: int, rows: tuple, in_contact: bool):
     """One phase of ``size`` affine crossings as one CVODES call whose right-hand side is two
     matrix products: ``(X0, J, G, C, D, r) -> (X_end, Y)``, ``G`` and ``D`` the members' matrices
     stacked vertically; ``Y`` (size n_rows x n_samples) with row ``k n_rows + i`` for member
     ``k``'s output ``rows[i]``."""
     road = _road_function(front, rear)
-    fn, J_sparsity, C_sparsity = affine_matrices(model_name, rows)
+    fn, J_sparsity, C_sparsity = affine_matrices(model_name, rows, in_contact)
     nx, n_rows = J_sparsity.size1(), C_sparsity.size1()
     Jp = ca.MX.sym("J", J_sparsity.nnz() * size)
-    G = ca.MX.sym("G", nx * size, N_ROAD)
+    G = ca.MX.sym("G", nx * size, N_INPUT)
     r = ca.MX.sym("r", road.size1_in(1))
     X, tau = ca.MX.sym("X", nx * size), ca.MX.sym("tau")
     J = ca.MX(ca.diagcat(*[J_sparsity] * size), Jp)
@@ -189,8 +223,8 @@ def _affine_phase(model_name: str, front, rear, n_samples: int, key: tuple, size
     grid = np.linspace(0.0, 1.0, n_samples)
     integrator = ca.integrator(f"{model_name}_affine_stack{size}", "cvodes",
                                {"x": X, "t": tau, "p": params, "ode": ode}, 0.0, grid, _options(key))
-    X0, Cp, Dq = ca.MX.sym("X0", nx * size), ca.MX.sym("C", C_sparsity.nnz() * size), ca.MX.sym("D", n_rows * size, N_ROAD)
-    Jq, Gq, rq = ca.MX.sym("J", Jp.shape[0]), ca.MX.sym("G", nx * size, N_ROAD), ca.MX.sym("r", r.shape[0])
+    X0, Cp, Dq = ca.MX.sym("X0", nx * size), ca.MX.sym("C", C_sparsity.nnz() * size), ca.MX.sym("D", n_rows * size, N_INPUT)
+    Jq, Gq, rq = ca.MX.sym("J", Jp.shape[0]), ca.MX.sym("G", nx * size, N_INPUT), ca.MX.sym("r", r.shape[0])
     Xg = integrator(x0=X0, p=ca.vertcat(Jq, ca.vec(Gq), rq))["xf"]
     U = ca.densify(road.map(n_samples)(ca.DM(grid).T, ca.repmat(rq, 1, n_samples)))
     C = ca.MX(ca.diagcat(*[C_sparsity] * size), Cp)
@@ -198,10 +232,10 @@ def _affine_phase(model_name: str, front, rear, n_samples: int, key: tuple, size
     return ca.Function("affine_phase", [X0, Jq, Gq, Cp, Dq, rq], [Xg[:, -1], Y])
 
 
-def _affine_chain(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple):
+def _affine_chain(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple, in_contact: bool):
     """The affine phases chained on symbols: ``(bus, v, road, [Y per phase])``."""
     model = get_model(model_name)
-    fn, J_sparsity, _ = affine_matrices(model_name, rows)
+    fn, J_sparsity, _ = affine_matrices(model_name, rows, in_contact)
     bus = ca.MX.sym("bus", len(model.parameters), size)
     speed = ca.MX.sym("v", 1, size)
     road = ca.MX.sym("road", sum(4 + f.n_params + r.n_params for f, r, _ in structure))
@@ -211,7 +245,7 @@ def _affine_chain(model_name: str, structure: tuple, key: tuple, size: int, rows
     for front, rear, n in structure:
         k = 4 + front.n_params + rear.n_params
         J, Gt, C, Dt = fn.map(size)(bus, speed, ca.repmat(road[i + 1] - road[i], 1, size))
-        phase = _affine_phase(model_name, front, rear, n, key, size, rows)
+        phase = _affine_phase(model_name, front, rear, n, key, size, rows, in_contact)
         # The mapped G^T and D^T are [G_1^T ... G_K^T]: transposed, the matrices stacked vertically.
         state, Y = phase(state, ca.vec(J), Gt.T, ca.vec(C), Dt.T, ca.vertcat(road[i : i + k], L))
         blocks.append(Y)
@@ -272,14 +306,17 @@ def _chain(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple
 
 
 @functools.lru_cache(maxsize=None)
-def stacked_crossing_function(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple) -> ca.Function:
+def stacked_crossing_function(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple,
+                              in_contact: bool = False) -> ca.Function:
     """``size`` crossings stacked: ``(bus (n_params x size), v (1 x size), road) -> Y``.
 
     ``Y`` (size len(rows) x total samples): row ``k len(rows) + i`` is output ``rows[i]`` (rows of
-    :data:`busopt.crossing.OUTPUT_ROW`) of member ``k``, one column per sample. ``key`` is the
-    stack's own integrator key (:func:`stack_key`). An affine model (the half car) integrates
-    ``dX/dtau = J X + G u`` as two matrix products (:func:`affine_matrices`); any other model
-    maps its own right-hand side over the stack.
+    :data:`busopt.crossing.OUTPUT_ROW`, then the model's, :func:`busopt.crossing.model_output_row`)
+    of member ``k``, one column per sample. ``key`` is the stack's own integrator key
+    (:func:`stack_key`). An affine model (the half car) integrates ``dX/dtau = J X + G u`` as two
+    matrix products (:func:`affine_matrices`); any other model maps its own right-hand side over
+    the stack. ``in_contact``: a nonsmooth model's in-contact equations as matrix products, exact
+    only for members whose contact demands stay positive (:class:`ContactStackedBatch` checks).
 
     Differentiable through CVODES's forward sensitivities, and as the members are independent one
     direction gives every member's derivative with respect to its own speed (or one parameter):
@@ -288,8 +325,10 @@ def stacked_crossing_function(model_name: str, structure: tuple, key: tuple, siz
     ``tests/test_stacked.py``. The rear wheel's offset is member 0's wheelbase: derivatives with
     respect to ``cg_to_front_axle``/``cg_to_rear_axle`` are not per member.
     """
-    if affine_matrices(model_name, rows) is not None:
-        bus, speed, road, blocks = _affine_chain(model_name, structure, key, size, rows)
+    if affine_matrices(model_name, rows, in_contact) is not None:
+        bus, speed, road, blocks = _affine_chain(model_name, structure, key, size, rows, in_contact)
+    elif in_contact:
+        raise ValueError(f"model {model_name!r} has no affine in-contact equations")
     else:
         bus, speed, road, blocks = _chain(model_name, structure, key, size, rows)
     Y = ca.densify(ca.horzcat(*blocks))
@@ -339,6 +378,115 @@ class StackedBatch:
             # Column-major (size n_rows, n_stacks n_samples): C-ordered (stack, sample, member, row).
             out = self.output.reshape(self.n_stacks, self.n_samples, self.size, self.n_rows)
             return out.transpose(3, 0, 2, 1).reshape(self.n_rows, self.n_stacks * self.size, self.n_samples)
+
+
+#: Integrate the stacks of a nonsmooth model with affine in-contact equations (``halfcar4``) in
+#: contact, re-running through the model's own equations only the members that lift off; False:
+#: every member through its own equations (the benchmarks' baseline, in the same process).
+CONTACT_PATH = True
+#: A member of an in-contact stack is re-run through the model's own (clipped) equations when its
+#: least contact demand, Hermite-refined between samples, falls below this fraction of its static
+#: tyre load. The in-contact solution is the true one until a demand first reaches zero, so a
+#: member that lifts off crosses zero there; the margin covers the refinement's error (O(h^4):
+#: ~3e-4 of the wheel-hop amplitude at 11 samples per wheel-hop period, the scans' coarsest grid).
+LIFT_OFF_MARGIN = 0.01
+
+
+def contact_rows(model_name: str) -> tuple:
+    """The crossing rows of the model's contact demands, then of their rates (``()``: the model
+    has no affine in-contact path)."""
+    model = get_model(model_name)
+    names = getattr(model, "contact_rows", ()) if _affine_equations(model, True) is not None else ()
+    row = model_output_row(model_name)
+    found = tuple(row[n] for n in names) + tuple(row[rate_name(n)] for n in names)
+    return found if found and affine_matrices(model_name, found, True) is not None else ()
+
+
+def phase_runs(structure: tuple, road: np.ndarray) -> tuple[np.ndarray, list]:
+    """Sample positions of the front wheel [m] and the runs of samples of each phase, from a
+    crossing's ``structure`` and road vector (each phase's block starts with its ``x0, x1``)."""
+    xs, runs, i, first = [], [], 0, 0
+    for front, rear, n in structure:
+        xs.append(np.linspace(road[i], road[i + 1], n))
+        runs.append(slice(first, first + n))
+        i, first = i + 4 + front.n_params + rear.n_params, first + n
+    return np.concatenate(xs), runs
+
+
+class ContactStackedBatch:
+    """Stacks of a nonsmooth model integrated in contact (matrix products: :func:`affine_matrices`
+    with ``in_contact``), and the members whose contact demand does not stay above
+    :data:`LIFT_OFF_MARGIN` of the static tyre load re-run through the model's own equations
+    (:func:`_chain`, one output interval per step): what :class:`StackedBatch` does, faster.
+    ``lifted`` counts the distinct members the last call re-ran."""
+
+    def __init__(self, model_name: str, structure: tuple, key: tuple, size: int, rows: tuple, n_stacks: int,
+                 threads: int, build_lock):
+        self.model, self.structure, self.rows = get_model(model_name), structure, rows
+        self._clipped_args = (model_name, structure, key, rows, threads)
+        contact = contact_rows(model_name)
+        wide = tuple(sorted(set(rows) | set(contact)))
+        fn = stacked_crossing_function(model_name, structure, key, size, wide, True)
+        self.affine = StackedBatch(fn, size, n_stacks, threads)
+        self.keep, self.demand = [wide.index(r) for r in rows], [wide.index(r) for r in contact]
+        self.size, self.n_stacks, self.n_rows, self.n_samples = size, n_stacks, len(rows), self.affine.n_samples
+        self.build_lock, self.lifted = build_lock, 0
+
+    def __call__(self, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray, members: np.ndarray) -> np.ndarray:
+        """``Y[row, slot, sample]`` of the columns ``members``, as :meth:`StackedBatch.__call__`."""
+        Y = self.affine(buses, speeds, road, members)
+        lifted = np.flatnonzero(self.lifts_off(Y, buses[:, members], speeds[members], road))
+        out = Y[self.keep]
+        self.lifted = np.unique(members[lifted]).size
+        if lifted.size:
+            out[:, lifted] = self._clipped(buses, speeds, road, members[lifted])
+        return out
+
+    def lifts_off(self, Y: np.ndarray, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray) -> np.ndarray:
+        """Per slot of ``Y`` (the in-contact rows): True where a contact demand, refined between
+        samples, falls below :data:`LIFT_OFF_MARGIN` of its static tyre load (``buses`` and
+        ``speeds`` the slots')."""
+        n = len(self.demand) // 2
+        x, runs = phase_runs(self.structure, road)
+        t = x[None, :] / speeds[:, None]
+        demand, rate = Y[self.demand[:n]], Y[self.demand[n:]]
+        least = -hermite_max(t, -demand, -rate, runs)  # (axle, slot)
+        static = np.array(self.model.static_tyre_loads(unpack(self.model, buses)), dtype=float)
+        return np.any(least < LIFT_OFF_MARGIN * static, axis=0)
+
+    def _clipped(self, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray, columns: np.ndarray) -> np.ndarray:
+        """``Y[row, k, sample]`` of the columns ``columns`` through the model's own equations."""
+        model_name, structure, key, rows, threads = self._clipped_args
+        unique, inverse = np.unique(columns, return_inverse=True)
+        size, n_stacks = plan(unique.size, threads)
+        slots = member_order(step_key(model_name, buses[:, unique], speeds[unique]), size, n_stacks, threads)
+        with self.build_lock:
+            batch = _clipped_batch(model_name, structure, key, size, rows, n_stacks, threads)
+        Y = batch(buses[:, unique], speeds[unique], road, slots)
+        own = np.empty((len(rows), unique.size, self.n_samples))
+        own[:, slots] = Y
+        return own[:, np.ravel(inverse)]
+
+
+@functools.lru_cache(maxsize=32)
+def _clipped_batch(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple, n_stacks: int, threads: int):
+    return StackedBatch(stacked_crossing_function(model_name, structure, key, size, rows), size, n_stacks, threads)
+
+
+def stacked_batch(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple, n_stacks: int, threads: int,
+                  build_lock):
+    """The evaluator of ``n_stacks`` stacks of ``size`` on ``threads``: a :class:`ContactStackedBatch`
+    for a model with an affine in-contact path (while :data:`CONTACT_PATH`), else a
+    :class:`StackedBatch`. Built under ``build_lock`` by the caller; cached."""
+    return _stacked_batch(model_name, structure, key, size, rows, n_stacks, threads, build_lock,
+                          CONTACT_PATH and bool(contact_rows(model_name)))
+
+
+@functools.lru_cache(maxsize=64)
+def _stacked_batch(model_name, structure, key, size, rows, n_stacks, threads, build_lock, contact: bool):
+    if contact:
+        return ContactStackedBatch(model_name, structure, key, size, rows, n_stacks, threads, build_lock)
+    return StackedBatch(stacked_crossing_function(model_name, structure, key, size, rows), size, n_stacks, threads)
 
 
 def member_order(keys: np.ndarray, size: int, n_stacks: int, threads: int) -> np.ndarray:

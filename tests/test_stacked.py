@@ -245,7 +245,8 @@ def test_a_nonsmooth_model_with_its_own_rows_is_stacked_through_its_own_equation
     """halfcar4 (push-only tyres, its own output rows): not affine, so stacked through its own
     equations with the bounded step of one crossing; every member as one at a time, wheels airborne
     at the fast speeds included. (This crashed `busopt speed-limit` and `busopt humps` with
-    `run.model = "halfcar4"` before: the affine probe unpacked the model's three results into two.)"""
+    `run.model = "halfcar4"` before: the affine probe unpacked the model's three results into two.)
+    Its in-contact affine path: tests/test_stack_halfcar4.py."""
     from busopt.road import Bump
     from busopt.stack import affine_matrices
 

@@ -37,6 +37,12 @@ Rows supplied besides the body motion (:data:`output_rows`): the wheel motion, t
 deflection ``y - z_u`` (dynamic, compression positive), the contact force ``F0 + F_t`` (>= 0),
 the unclipped contact demand ``F0 + k_t (y - z_u) + c_t (y' - z_u')`` whose zero crossings are the
 lift-off and touch-down instants, and the suspension deflection ``z_A - z_uf`` (body over wheel).
+
+While both tyres touch the road (both contact demands positive) the clip is inactive and the model
+is linear: :func:`equations_in_contact` writes it so, the tyre forces unclipped, for the stacked
+engine's affine path (:mod:`busopt.stack`), which integrates it as matrix products and re-runs
+through :func:`equations` only the crossings whose demand in :data:`contact_rows` does not stay
+positive.
 """
 
 from __future__ import annotations
@@ -64,6 +70,8 @@ states = (
 )
 accepts_dampers = True
 nonsmooth = True
+#: The rows whose positivity makes :func:`equations_in_contact` exact (the contact demands) [N].
+contact_rows = ("contact_demand_front", "contact_demand_rear")
 
 _AXLE_ROWS = (
     ("wheel_z", "m"), ("wheel_dz", "m/s"), ("wheel_ddz", "m/s^2"),
@@ -80,22 +88,36 @@ def static_tyre_loads(p) -> list:
     return [GRAVITY * (m * c / L + p.unsprung_mass_front), GRAVITY * (m * b / L + p.unsprung_mass_rear)]
 
 
-def _axle(side: str, z_body, dz_body, z_wheel, dz_wheel, y, dy, k, c, k_t, c_t, static) -> tuple:
-    """Suspension force on the body and tyre rows of one axle (forces in N)."""
+def _axle(side: str, z_body, dz_body, z_wheel, dz_wheel, y, dy, k, c, k_t, c_t, static, clip: bool) -> tuple:
+    """Suspension force on the body, dynamic tyre force on the wheel and the tyre rows of one axle
+    (forces in N); ``clip`` False: the tyre in contact whatever its demand (linear)."""
     force_susp = -k * (z_body - z_wheel) - c * (dz_body - dz_wheel)
-    demand = static + k_t * (y - z_wheel) + c_t * (dy - dz_wheel)
+    dynamic = k_t * (y - z_wheel) + c_t * (dy - dz_wheel)
+    demand = static + dynamic
+    if not clip:  # written without "+ static - static", so that the force is linear as it stands
+        return force_susp, dynamic, _tyre_rows(side, z_body, z_wheel, y, demand, demand, static)
     contact = ca.fmax(demand, 0)
-    rows = {
+    return force_susp, contact - static, _tyre_rows(side, z_body, z_wheel, y, contact, demand, static)
+
+
+def _tyre_rows(side: str, z_body, z_wheel, y, contact, demand, static) -> dict:
+    """The tyre rows of one axle (:data:`output_rows`; forces in N)."""
+    return {
         f"tyre_deflection_{side}": y - z_wheel,
         f"tyre_force_{side}": contact,
         f"contact_demand_{side}": demand,
         f"static_tyre_load_{side}": static + 0 * z_wheel,
         f"deflection_{side}": z_body - z_wheel,
     }
-    return force_susp, contact - static, rows
 
 
-def equations(X, road: RoadInput, p) -> tuple:
+def equations_in_contact(X, road: RoadInput, p) -> tuple:
+    """:func:`equations` with both tyres held on the road (no clip): exact while both contact
+    demands stay positive, and affine in the state and the road there."""
+    return equations(X, road, p, clip=False)
+
+
+def equations(X, road: RoadInput, p, clip: bool = True) -> tuple:
     """Time derivative of the state, the motion of the two axle points, and the model's rows.
 
     Parameters
@@ -106,6 +128,8 @@ def equations(X, road: RoadInput, p) -> tuple:
         Road height and its time derivatives under each wheel [m, m/s, m/s^2].
     p : namespace
         Symbolic bus parameters by field name (SI units, :data:`parameters`).
+    clip : bool
+        False: the tyres cannot leave the road (:func:`equations_in_contact`).
 
     Returns
     -------
@@ -118,9 +142,9 @@ def equations(X, road: RoadInput, p) -> tuple:
     static_front, static_rear = static_tyre_loads(p)
 
     susp_f, tyre_f, rows = _axle("front", z_front, dz_front, zuf, dzuf, road.y_front, road.dy_front, p.k_front,
-                                 p.c_front, p.tyre_stiffness_front, p.tyre_damping_front, static_front)
+                                 p.c_front, p.tyre_stiffness_front, p.tyre_damping_front, static_front, clip)
     susp_r, tyre_r, rows_r = _axle("rear", z_rear, dz_rear, zur, dzur, road.y_rear, road.dy_rear, p.k_rear,
-                                   p.c_rear, p.tyre_stiffness_rear, p.tyre_damping_rear, static_rear)
+                                   p.c_rear, p.tyre_stiffness_rear, p.tyre_damping_rear, static_rear, clip)
     rows.update(rows_r)
 
     ddz = (susp_f + susp_r) / p.mass
