@@ -17,11 +17,13 @@ over the exposure, until the rear wheel has left the hump: :mod:`busopt.criteria
 from __future__ import annotations
 
 import dataclasses
+import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
-from .batch import Crossing
+from .batch import THREADS, Crossing
 from .bus import Bus, ParameterError
 from .comfort import G, ComfortCriterion
 from .humps import CATALOGUE, standard_hump
@@ -153,6 +155,7 @@ class HumpTable:
     tail: float
     settings: SpeedLimitSettings
     evaluations: int
+    #: Wall time of the whole table [s].
     seconds: float
 
     @property
@@ -181,7 +184,7 @@ class HumpTable:
 
 def hump_speed_limits(buses, criteria, names=None, *, settings: SpeedLimitSettings = SpeedLimitSettings(),
                       model: str = "halfcar4", tail: float = 20.0, options: SolverOptions = SolverOptions(),
-                      seats: dict | None = None, progress=None) -> HumpTable:
+                      seats: dict | None = None, progress=None, workers: int = THREADS) -> HumpTable:
     """Speed limits of every bus over every named standard hump, under every criterion.
 
     Parameters
@@ -203,35 +206,48 @@ def hump_speed_limits(buses, criteria, names=None, *, settings: SpeedLimitSettin
     seats : dict of str -> tuple of float, optional
         Seats per bus name [m behind the front axle]; default each bus's :meth:`Bus.default_seats`.
     progress : callable(str), optional
+    workers : int
+        Humps computed at once, in threads (default one per core, :data:`busopt.batch.THREADS`).
 
     Returns
     -------
     HumpTable
     """
     progress = progress or (lambda message: None)
+    started = time.perf_counter()
     entries = [standard_hump(n) for n in (names or CATALOGUE)]
     routes = [Route.single(e.feature, e.name) for e in entries]
-    found, evaluations, seconds = {}, 0, 0.0
-    for b, (bus_name, load_case, bus) in enumerate(buses):
-        progress(f"humps: {bus_name} ({load_case}), {len(criteria)} criteria")
-        # Hump by hump, every criterion in turn: their scans read the same crossings, which the
-        # batches remember (busopt.batch: a few at a time), so each hump's scan runs once.
-        for entry, route in zip(entries, routes):
-            for c, criterion in enumerate(criteria):
-                run = dataclasses.replace(settings, metric=criterion.metric, limit=criterion.limit,
-                                          passes=criterion.passes)
-                result = speed_limits(bus, [route], run, model=model, tail=tail, options=options,
-                                      criterion=criterion, seats=(seats or {}).get(bus_name))
-                evaluations, seconds = evaluations + result.evaluations, seconds + result.seconds
-                road = result.roads[0]
-                found[b, c, entry.name] = HumpRecord(
-                    entry.name, bus_name, load_case, criterion.describe(), criterion.metric, criterion.limit,
-                    road.recommended_limit, road.limited_by, entry.published_speed_kmh)
+
+    def hump_limits(b: int, h: int) -> tuple[list, int]:
+        """The records of bus ``b`` over hump ``h`` under every criterion, and the crossings run.
+        Every criterion in turn: their scans read the same crossings, which the batches remember
+        (:meth:`busopt.batch.Crossing.evaluate`: a few batches), so the hump's scan runs once."""
+        bus_name, load_case, bus = buses[b]
+        if h == 0:
+            progress(f"humps: {bus_name} ({load_case}), {len(criteria)} criteria x {len(entries)} humps")
+        out, evaluations = [], 0
+        for criterion in criteria:
+            run = dataclasses.replace(settings, metric=criterion.metric, limit=criterion.limit, passes=criterion.passes)
+            road = speed_limits(bus, [routes[h]], run, model=model, tail=tail, options=options, criterion=criterion,
+                                seats=(seats or {}).get(bus_name))
+            evaluations += road.evaluations
+            limit, e = road.roads[0], entries[h]
+            out.append(HumpRecord(e.name, bus_name, load_case, criterion.describe(), criterion.metric, criterion.limit,
+                                  limit.recommended_limit, limit.limited_by, e.published_speed_kmh))
+        return out, evaluations
+
+    # Bus by bus, a hump per worker thread: CasADi releases the GIL inside CVODES, so one worker's
+    # Python (filtering, peaks, root finding) runs beside another's integrations; workers never
+    # share a hump's batches (each holds a lock).
+    tasks = [(b, h) for b in range(len(buses)) for h in range(len(entries))]
+    with ThreadPoolExecutor(max_workers=max(1, min(workers, len(tasks)))) as pool:
+        done = list(pool.map(lambda task: hump_limits(*task), tasks))
+    found = {task: records for task, (records, _) in zip(tasks, done)}
     # The records in the table's order: bus (load case), criterion, hump.
-    records = [found[b, c, e.name] for b in range(len(buses)) for c in range(len(criteria)) for e in entries]
+    records = [found[b, h][c] for b in range(len(buses)) for c in range(len(criteria)) for h in range(len(entries))]
     if "tyre_force_front" in output_rows(get_model(model)):
         records = _with_tyre_loads(records, buses, entries, routes, model, tail, options)
-    return HumpTable(tuple(records), model, tail, settings, evaluations, seconds)
+    return HumpTable(tuple(records), model, tail, settings, sum(n for _, n in done), time.perf_counter() - started)
 
 
 def _with_tyre_loads(records, buses, entries, routes, model, tail, options) -> list:
