@@ -240,8 +240,11 @@ def hump_speed_limits(buses, criteria, names=None, *, settings: SpeedLimitSettin
     # Python (filtering, peaks, root finding) runs beside another's integrations; workers never
     # share a hump's batches (each holds a lock).
     tasks = [(b, h) for b in range(len(buses)) for h in range(len(entries))]
-    with ThreadPoolExecutor(max_workers=max(1, min(workers, len(tasks)))) as pool:
-        done = list(pool.map(lambda task: hump_limits(*task), tasks))
+    if workers <= 1:
+        done = [hump_limits(*task) for task in tasks]
+    else:
+        with ThreadPoolExecutor(max_workers=min(workers, len(tasks))) as pool:
+            done = list(pool.map(lambda task: hump_limits(*task), tasks))
     found = {task: records for task, (records, _) in zip(tasks, done)}
     # The records in the table's order: bus (load case), criterion, hump.
     records = [found[b, h][c] for b in range(len(buses)) for c in range(len(criteria)) for h in range(len(entries))]
