@@ -29,7 +29,7 @@ Cases (``--case``, default both; wall and CPU seconds, CPU counting every thread
 Usage::
 
     python benchmarks/bench_humps.py --case ratio      # ~3 min on a loaded machine
-    python benchmarks/bench_humps.py --case table
+    python benchmarks/bench_humps.py --case table --save runs/bench/humps.json
     python benchmarks/bench_humps.py --quick --json
 """
 
@@ -97,8 +97,11 @@ def _limits(table) -> list:
     return [r.recommended_limit for r in table.records]
 
 
-def current_table(names, fleet):
-    return _limits(hump_speed_limits(fleet, CRITERIA, names))
+def current_table(names, fleet, save: str | None = None):
+    table = hump_speed_limits(fleet, CRITERIA, names)
+    if save:
+        Path(save).write_text(json.dumps(table.to_dict(), indent=1))
+    return _limits(table)
 
 
 def old_table(names, fleet):
@@ -117,10 +120,11 @@ def _seconds(wall, cpu) -> dict:
     return {"wall_s": wall, "cpu_s": cpu}
 
 
-def table_case(quick: bool) -> dict:
+def table_case(quick: bool, save: str | None = None, bus: str | None = None) -> dict:
     names, fleet = (tuple(CATALOGUE)[:1], buses()[::3]) if quick else (tuple(CATALOGUE), buses())
+    fleet = [b for b in fleet if bus in (None, b[0])]
     current_table(names[:1], fleet[:1])  # warm: the engine's functions (each hump still builds its own)
-    limits, wall, cpu = timed(lambda: current_table(names, fleet))
+    limits, wall, cpu = timed(lambda: current_table(names, fleet, save))
     return {"humps": len(names), "buses": len(fleet), "criteria": len(CRITERIA), "limits": len(limits),
             "missing": sum(v is None for v in limits), **_seconds(wall, cpu), "per_limit_wall_s": wall / len(limits)}
 
@@ -186,6 +190,9 @@ def main(argv=None) -> dict:
     parser.add_argument("--case", choices=("table", "ratio", "one_limit"), action="append",
                         help="run only these cases (repeatable; default all)")
     parser.add_argument("--json", action="store_true", help="print the results as JSON instead of the summary")
+    parser.add_argument("--save", metavar="PATH", help="write the table's humps.json content there (case table)")
+    parser.add_argument("--bus", choices=("city-bus-12m", "yutong-zk6105"),
+                        help="case table for this bus's three load cases only (a run of half the time)")
     args = parser.parse_args(argv)
     cases = args.case or ["table", "ratio", "one_limit"]
     result = {"goal": GOAL}
@@ -194,7 +201,7 @@ def main(argv=None) -> dict:
     if "ratio" in cases:
         result["ratio"] = ratio_case(args.quick)
     if "table" in cases:
-        result["table"] = table_case(args.quick)
+        result["table"] = table_case(args.quick, args.save, args.bus)
     print(json.dumps(result, indent=2)) if args.json else _print(result)
     return result
 

@@ -32,6 +32,7 @@ from .models.common import parameter_names, seat_mix
 from .peaks import hermite_peak
 from .comfort import running_rms
 from .filtering import GAUSS_NODES, filter_samples
+from .finer_grids import FILTERED_METRICS, filter_groups, grouped_comfort
 from .phases import crossing_inputs, exposure_phases, plan_phases
 from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, stacked_batch, step_key
 
@@ -86,16 +87,6 @@ FILTER_BLOCK = 256
 ACCELERATION_ROWS = ("ddz_front", "ddz_rear", "jerk_front", "jerk_rear")
 #: Output grid of the scans: samples every 0.2 m, at least 11 per phase.
 SPEED_SCAN_SPACING, SPEED_SCAN_MIN_SAMPLES = 0.2, 11
-#: Longest sample interval in time [s] of the filtered metrics (``peak_weighted``, ``mtvv``,
-#: ``vdv``, :meth:`Crossing.comfort`): the slower crossings of a batch are filtered on a finer grid
-#: of the same road. The Wk transient after a kink of the road (a slope step: a step of the
-#: acceleration) lasts ~10 ms and falls between coarse samples. Measured (city bus, halfcar4, 75
-#: mm round-top, 1-8 m/s, against 2.5 mm samples): at <= 20 ms within 0.12 % (peak |a_w|), 0.02 %
-#: (MTVV), 0.04 % (VDV); at 50 ms 1.6 %, 0.3 %, 0.3 %; at 200 ms (the scan's 0.2 m at 1 m/s) 26 %,
-#: 13 %, 23 % low, enough to misplace a limit near 2 m/s (the 75 mm 1:10 table's MTVV and VDV).
-FILTER_DT = 0.02
-#: The metrics :meth:`Crossing.comfort` filters from the plain crossings (by default).
-FILTERED_METRICS = ("peak_weighted", "mtvv", "vdv")
 
 
 def scan_options(options, reltol: float):
@@ -260,13 +251,6 @@ def _shock_batch(model: str, structure: tuple, key: tuple, n: int) -> _Batch:
         return _new_batch(_shock_function(model, structure, key), tuple(range(7)), n)
 
 
-@functools.lru_cache(maxsize=64)
-def _road_crossing(route, wheelbase: float, tail: float, model: str, options, name: str, contact_length: float):
-    """A :class:`Crossing`, one per set of arguments (the finer grids of :meth:`Crossing.comfort`:
-    each caller's own crossing of a road shares them)."""
-    return Crossing(route, wheelbase, tail, model, options, name, contact_length)
-
-
 class Crossing:
     """One road prepared once for batches: its phases, cached crossing function and sample grid.
 
@@ -285,7 +269,7 @@ class Crossing:
     def __init__(self, route, wheelbase: float, tail: float, model: str, options, name: str = "road",
                  contact_length: float = 0.0):
         self.route, self.name, self.model = route, name, model
-        self.options, self.tail, self._scan, self._finer = options, tail, {}, {}
+        self.options, self.tail, self._scan = options, tail, {}
         self.wheelbase, self.contact_length = float(wheelbase), float(contact_length)
         self.phases = plan_phases(route, wheelbase, tail, options, contact_length)
         self.structure, self.road = crossing_inputs(self.phases)
@@ -390,20 +374,17 @@ class Crossing:
         and ``vdv`` [m/s^1.75] come, by default (``filtered``), from the plain crossings
         (:meth:`evaluate`, stacked) with the Wk filter applied to their axle accelerations by exact
         discretisation (:func:`busopt.filtering.filter_samples`), the shock metrics refined
-        between samples as :func:`busopt.comfort.comfort_metrics` does (:meth:`shock`); a crossing
-        slower than this grid's spacing / :data:`FILTER_DT` is filtered on a finer grid.
+        between samples as :func:`busopt.comfort.comfort_metrics` does (:meth:`shock`); slow crossings
+        on finer grids of the road (:func:`busopt.finer_grids.filter_groups`).
         ``filtered=False``, and ``weighted_rms`` always, integrate the weighted crossing instead
         (:func:`busopt.crossing.crossing_comfort_function` for the whole-crossing metrics, thread-
         mapped one crossing per CVODES call).
         """
         buses, speeds = as_batch(buses, speeds)
         filtered = self.FILTERED if filtered is None else filtered
-        groups = self._filter_groups(speeds) if filtered and metric in FILTERED_METRICS else None
+        groups = filter_groups(self, speeds, BUILD_LOCK) if filtered and metric in FILTERED_METRICS else None
         if groups is not None:  # the slower crossings on finer grids of this road
-            out = np.empty((len(seats), speeds.size))
-            for crossing, columns in groups:
-                out[:, columns] = crossing.comfort(buses[:, columns], speeds[columns], seats, metric, True)
-            return out
+            return grouped_comfort(groups, buses, speeds, seats, metric)
         if metric in SHOCK_METRICS:
             return self.shock(buses, speeds, seats, metric, filtered)
         if metric == "vdv" and filtered:
@@ -421,24 +402,6 @@ class Crossing:
             out[:, i:j] = block[:, : j - i]
             interrupt.check()
         return out
-
-    def _filter_groups(self, speeds: np.ndarray):
-        """``[(crossing, columns)]``: each speed on this road or a copy whose sample spacing is
-        this one's halved until the sample interval is at most :data:`FILTER_DT`; None when every
-        speed keeps this grid."""
-        spacing = self.options.sample_spacing
-        halvings = np.maximum(0, np.ceil(np.log2(spacing / (speeds * FILTER_DT)) - 1e-9)).astype(int)
-        if not halvings.any():
-            return None
-        groups = []
-        for k in np.unique(halvings):
-            if k and k not in self._finer:
-                options = dataclasses.replace(self.options, sample_spacing=spacing / 2.0**k)
-                with BUILD_LOCK:
-                    self._finer[k] = _road_crossing(self.route, self.wheelbase, self.tail, self.model, options,
-                                                    self.name, self.contact_length)
-            groups.append((self._finer[k] if k else self, np.flatnonzero(halvings == k)))
-        return groups
 
     def filtered(self, buses, speeds, nodes: int = GAUSS_NODES):
         """``(i, j, F)`` per block of at most :data:`FILTER_BLOCK` crossings: ``F`` the Wk filter

@@ -218,39 +218,45 @@ def hump_speed_limits(buses, criteria, names=None, *, settings: SpeedLimitSettin
     entries = [standard_hump(n) for n in (names or CATALOGUE)]
     routes = [Route.single(e.feature, e.name) for e in entries]
 
-    def hump_limits(b: int, h: int) -> tuple[list, int]:
-        """The records of bus ``b`` over hump ``h`` under every criterion, and the crossings run.
-        Every criterion in turn: their scans read the same crossings, which the batches remember
-        (:meth:`busopt.batch.Crossing.evaluate`: a few batches), so the hump's scan runs once."""
-        bus_name, load_case, bus = buses[b]
+    def task(b: int, h: int) -> tuple[list, int]:
+        bus_name, load_case, _ = buses[b]
         if h == 0:
             progress(f"humps: {bus_name} ({load_case}), {len(criteria)} criteria x {len(entries)} humps")
-        out, evaluations = [], 0
-        for criterion in criteria:
-            run = dataclasses.replace(settings, metric=criterion.metric, limit=criterion.limit, passes=criterion.passes)
-            road = speed_limits(bus, [routes[h]], run, model=model, tail=tail, options=options, criterion=criterion,
-                                seats=(seats or {}).get(bus_name))
-            evaluations += road.evaluations
-            limit, e = road.roads[0], entries[h]
-            out.append(HumpRecord(e.name, bus_name, load_case, criterion.describe(), criterion.metric, criterion.limit,
-                                  limit.recommended_limit, limit.limited_by, e.published_speed_kmh))
-        return out, evaluations
+        return _bus_hump_records(buses[b], entries[h], routes[h], criteria, settings, model, tail, options,
+                                 (seats or {}).get(bus_name))
 
     # Bus by bus, a hump per worker thread: CasADi releases the GIL inside CVODES, so one worker's
     # Python (filtering, peaks, root finding) runs beside another's integrations; workers never
     # share a hump's batches (each holds a lock).
     tasks = [(b, h) for b in range(len(buses)) for h in range(len(entries))]
     if workers <= 1:
-        done = [hump_limits(*task) for task in tasks]
+        done = [task(*t) for t in tasks]
     else:
         with ThreadPoolExecutor(max_workers=min(workers, len(tasks))) as pool:
-            done = list(pool.map(lambda task: hump_limits(*task), tasks))
-    found = {task: records for task, (records, _) in zip(tasks, done)}
+            done = list(pool.map(lambda t: task(*t), tasks))
+    found = {t: records for t, (records, _) in zip(tasks, done)}
     # The records in the table's order: bus (load case), criterion, hump.
     records = [found[b, h][c] for b in range(len(buses)) for c in range(len(criteria)) for h in range(len(entries))]
     if "tyre_force_front" in output_rows(get_model(model)):
         records = _with_tyre_loads(records, buses, entries, routes, model, tail, options)
     return HumpTable(tuple(records), model, tail, settings, sum(n for _, n in done), time.perf_counter() - started)
+
+
+def _bus_hump_records(bus_entry, entry, route, criteria, settings, model, tail, options, seats) -> tuple[list, int]:
+    """The records of one ``(name, load case, bus)`` over one hump under every criterion, and the
+    crossings run. Every criterion in turn: their scans read the same crossings, which the batches
+    remember (:meth:`busopt.batch.Crossing.evaluate`: a few batches), so the hump's scan runs once."""
+    bus_name, load_case, bus = bus_entry
+    out, evaluations = [], 0
+    for criterion in criteria:
+        run = dataclasses.replace(settings, metric=criterion.metric, limit=criterion.limit, passes=criterion.passes)
+        result = speed_limits(bus, [route], run, model=model, tail=tail, options=options, criterion=criterion,
+                              seats=seats)
+        evaluations += result.evaluations
+        road = result.roads[0]
+        out.append(HumpRecord(entry.name, bus_name, load_case, criterion.describe(), criterion.metric, criterion.limit,
+                              road.recommended_limit, road.limited_by, entry.published_speed_kmh))
+    return out, evaluations
 
 
 def _with_tyre_loads(records, buses, entries, routes, model, tail, options) -> list:
