@@ -32,8 +32,9 @@ from .models.common import parameter_names, seat_mix
 from .peaks import hermite_peak
 from .comfort import running_rms
 from .filtering import GAUSS_NODES, filter_samples
+from .finer_grids import FILTERED_METRICS, filter_groups, grouped_comfort
 from .phases import crossing_inputs, exposure_phases, plan_phases
-from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, stacked_crossing_function, step_key
+from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, stacked_batch, step_key
 
 __all__ = [
     "THREADS",
@@ -211,14 +212,9 @@ def _batch(function, rows: tuple, n: int) -> _Batch:
         return _new_batch(function, rows, n)
 
 
-@functools.lru_cache(maxsize=64)
-def _new_stacked_batch(model: str, structure: tuple, key: tuple, size: int, rows: tuple, n_stacks: int):
-    return StackedBatch(stacked_crossing_function(model, structure, key, size, rows), size, n_stacks, THREADS)
-
-
 def _stacked_batch(model: str, structure: tuple, key: tuple, size: int, rows: tuple, n_stacks: int) -> StackedBatch:
-    with BUILD_LOCK:
-        return _new_stacked_batch(model, structure, key, size, rows, n_stacks)
+    with BUILD_LOCK:  # cached in busopt.stack
+        return stacked_batch(model, structure, key, size, rows, n_stacks, THREADS, BUILD_LOCK)
 
 
 @functools.lru_cache(maxsize=64)
@@ -378,13 +374,17 @@ class Crossing:
         and ``vdv`` [m/s^1.75] come, by default (``filtered``), from the plain crossings
         (:meth:`evaluate`, stacked) with the Wk filter applied to their axle accelerations by exact
         discretisation (:func:`busopt.filtering.filter_samples`), the shock metrics refined
-        between samples as :func:`busopt.comfort.comfort_metrics` does (:meth:`shock`).
+        between samples as :func:`busopt.comfort.comfort_metrics` does (:meth:`shock`); slow crossings
+        on finer grids of the road (:func:`busopt.finer_grids.filter_groups`).
         ``filtered=False``, and ``weighted_rms`` always, integrate the weighted crossing instead
         (:func:`busopt.crossing.crossing_comfort_function` for the whole-crossing metrics, thread-
         mapped one crossing per CVODES call).
         """
         buses, speeds = as_batch(buses, speeds)
         filtered = self.FILTERED if filtered is None else filtered
+        groups = filter_groups(self, speeds, BUILD_LOCK) if filtered and metric in FILTERED_METRICS else None
+        if groups is not None:  # the slower crossings on finer grids of this road
+            return grouped_comfort(groups, buses, speeds, seats, metric)
         if metric in SHOCK_METRICS:
             return self.shock(buses, speeds, seats, metric, filtered)
         if metric == "vdv" and filtered:
