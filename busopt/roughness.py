@@ -29,6 +29,11 @@ every version of numpy.
 The height is one closed-form segment (no kinks inside), whose ``theta`` holds the amplitudes,
 the wavenumbers ``2 pi n_i`` and the phases; the shape depends only on the number of lines, so
 every seed, class and waviness of the same length and band shares one compiled integrator.
+
+A tyre of contact length ``l`` [m] averaging the road over its patch (:mod:`busopt.footprint`) is
+a centred box filter: ``y_eff(x) = (1/l) int y over [x - l/2, x + l/2]`` turns ``exp(i 2 pi n x)``
+into ``sinc(n l) exp(i 2 pi n x)`` with ``sinc(z) = sin(pi z) / (pi z)`` (real: no phase), so the
+road the tyre sees has the PSD ``Gd(n) sinc(n l)^2`` (:func:`footprint_filter`).
 """
 
 from __future__ import annotations
@@ -46,7 +51,7 @@ from .bus import ParameterError
 from .road import Segment, Shape
 from .validation import number, pair
 
-__all__ = ["CLASSES", "N0", "DEFAULT_BAND", "MIN_LINES", "Iso8608Road", "displacement_psd", "road_class",
+__all__ = ["CLASSES", "N0", "DEFAULT_BAND", "MIN_LINES", "Iso8608Road", "displacement_psd", "footprint_filter", "road_class",
            "class_roughness", "check_wheelbase", "iso8608_features"]
 
 #: Reference spatial frequency of ISO 8608 [cycles/m].
@@ -74,6 +79,18 @@ def displacement_psd(n, gd: float, waviness: float = 2.0):
         w [-] (2 for the ISO classes).
     """
     return gd * (np.asarray(n, dtype=float) / N0) ** (-waviness)
+
+
+def footprint_filter(n, contact_length: float):
+    """The footprint average's transfer function ``sinc(n l) = sin(pi n l) / (pi n l)`` [-] at
+    spatial frequencies ``n`` [cycles/m] for a contact length ``l`` [m] (1 at ``l = 0``).
+
+    The mean of ``exp(i 2 pi n s)`` over ``s`` in ``[x - l/2, x + l/2]`` is ``sinc(n l) exp(i 2 pi n x)``
+    (module docstring): real, changing sign at its zeros ``n = k / l`` (k = 1, 2, ...), so a
+    response to the road the tyre sees is ``sinc(n l)`` times the point-contact one and its PSD
+    ``Gd(n) sinc(n l)^2`` (verified against the numerically averaged profile, ``tests/test_ride.py``).
+    """
+    return np.sinc(np.asarray(n, dtype=float) * contact_length)
 
 
 def class_roughness(name: str) -> float:

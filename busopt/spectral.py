@@ -23,6 +23,11 @@ points over the ISO band; measured against adaptive ``quad`` in ``tests/test_rid
 ``n_k`` (:data:`GRID_KNEE`), where the rear wheel's lag ``exp(-i 2 pi n L)`` oscillates once per
 ``1 / L`` cycles/m. ``(i w I - A)^-1`` is applied through the eigenvectors of ``A`` (computed
 once per bus), so a speed costs a few vector operations on the grid.
+
+A tyre footprint (``bus.tyre_contact_length = l > 0``, ``halfcar4``) averages the road over the
+patch: a centred box filter, which multiplies ``H(n)`` by the real ``sinc(n l)`` and the road PSD by
+``sinc(n l)^2`` (:func:`busopt.roughness.footprint_filter`), exactly as the time-domain engine's
+averaged road (:mod:`busopt.footprint`) does for a closed-form feature.
 """
 
 from __future__ import annotations
@@ -36,8 +41,9 @@ import numpy as np
 from scipy.special import lambertw
 
 from .bus import Bus, ParameterError
-from .models import get_model
+from .models import contact_length, get_model
 from .models.common import RoadInput, model_equations, output_rows, pack, unpack
+from .roughness import footprint_filter
 from .weighting import weighting_gain_squared
 
 __all__ = ["OUTPUTS", "DEFAULT_FREQUENCIES", "GRID_KNEE", "LinearModel", "FrequencyGrid", "linear_function", "linear_model", "road_response",
@@ -106,6 +112,8 @@ class LinearModel:
         L [m].
     has_tyres : bool
         Whether the tyre-load rows are the model's (``halfcar4``) or zero.
+    contact_length : float
+        The tyres' footprint l [m] (0: point contact), applied by :func:`road_response`.
     """
 
     A: np.ndarray
@@ -117,6 +125,7 @@ class LinearModel:
     B_modal: np.ndarray
     wheelbase: float
     has_tyres: bool
+    contact_length: float = 0.0
 
 
 def linear_model(bus: Bus, model: str = "halfcar") -> LinearModel:
@@ -126,13 +135,11 @@ def linear_model(bus: Bus, model: str = "halfcar") -> LinearModel:
     ------
     ParameterError
         When the model is not asymptotically stable (an undamped mode: ``paper``, or zero
-        damping): its stationary response to a random road is unbounded; or when the bus has a
-        tyre footprint (``tyre_contact_length``), which the spectral path does not filter by yet.
+        damping): its stationary response to a random road is unbounded; or a tyre footprint
+        (``tyre_contact_length``) on a model without tyres (:func:`busopt.models.contact_length`).
     """
-    if bus.tyre_contact_length:
-        raise ParameterError(f"bus.tyre_contact_length = {bus.tyre_contact_length:g} m: the spectral ride has no "
-                             "footprint filter yet; set it to 0 for busopt ride and optimize.objective = 'ride'")
     module = get_model(model)
+    footprint = contact_length(bus, module)
     A, B, C, D = (np.asarray(m, dtype=float) for m in linear_function(model)(pack(module, bus)))
     lam, V = np.linalg.eig(A)
     if np.max(lam.real) >= -1e-9 * max(1.0, np.max(np.abs(lam))):
@@ -144,7 +151,7 @@ def linear_model(bus: Bus, model: str = "halfcar") -> LinearModel:
     Vinv = np.linalg.inv(V)
     L = bus.cg_to_front_axle + bus.cg_to_rear_axle
     tyres = "tyre_force_front" in output_rows(module)
-    return LinearModel(A, B, C, D, lam, V, Vinv @ B, float(L), tyres)
+    return LinearModel(A, B, C, D, lam, V, Vinv @ B, float(L), tyres, float(footprint))
 
 
 @dataclass(frozen=True, eq=False)
@@ -181,7 +188,8 @@ class FrequencyGrid:
 
 
 def road_response(lin: LinearModel, n, speed: float, rows=None, delay=None) -> np.ndarray:
-    """``H(n)`` to a unit road height, complex, shape (len(rows), len(n)).
+    """``H(n)`` to a unit road height, complex, shape (len(rows), len(n)): the tyres' footprint
+    filter ``sinc(n l)`` included (``lin.contact_length``).
 
     Parameters
     ----------
@@ -213,6 +221,8 @@ def road_response(lin: LinearModel, n, speed: float, rows=None, delay=None) -> n
     out = inputs(D)
     for k in range(CV.shape[1]):
         out += CV[:, k, None] * modal[k]
+    if lin.contact_length:
+        out *= footprint_filter(n, lin.contact_length)
     return out
 
 
@@ -388,7 +398,8 @@ def _frequency_terms(model_name: str) -> ca.Function:
 
 
 @functools.lru_cache(maxsize=None)
-def comfort_function(model_name: str, seats: int, band: tuple, frequencies: int = DEFAULT_FREQUENCIES) -> ca.Function:
+def comfort_function(model_name: str, seats: int, band: tuple, frequencies: int = DEFAULT_FREQUENCIES,
+                     contact_length: float = 0.0) -> ca.Function:
     """Spectral comfort as a differentiable CasADi function, for an optimiser.
 
     ``(p, v, w, gd, waviness) -> (weighted_rms, rms, sickness_rms, deflection_rms, tyre_load_rms)``:
@@ -398,8 +409,9 @@ def comfort_function(model_name: str, seats: int, band: tuple, frequencies: int 
     parameter vector ``p`` (:func:`busopt.models.common.pack`) at speed ``v`` [m/s] on an ISO 8608
     road of roughness ``gd`` [m^3] and ``waviness`` over ``band`` [cycles/m]. The same equations
     and quadrature as :func:`mean_squares`, in real arithmetic: the resolvent by ``ca.solve`` of a
-    real system per frequency (:func:`_resolvent`), mapped over the grid. Built once per (model,
-    seats, band, frequencies).
+    real system per frequency (:func:`_resolvent`), mapped over the grid; a tyre footprint of
+    ``contact_length`` [m] weights the grid by ``sinc(n l)^2`` (module docstring). Built once per
+    (model, seats, band, frequencies, contact_length).
     """
     model = get_model(model_name)
     grid = FrequencyGrid.over(tuple(band), frequencies)
@@ -410,7 +422,7 @@ def comfort_function(model_name: str, seats: int, band: tuple, frequencies: int 
     L = unpack(model, p).cg_to_front_axle + unpack(model, p).cg_to_rear_axle
     n = ca.DM(grid.n).T
     terms = _frequency_terms(model_name).map(frequencies)(A, B, C, D, n, v, L)  # 7 x F
-    weighted = ca.DM(grid.weights).T * gd * (n / 0.1) ** (-wav)
+    weighted = ca.DM(grid.weights * footprint_filter(grid.n, contact_length) ** 2).T * gd * (n / 0.1) ** (-wav)
     f = n * v
     kinds = ca.vertcat(weighted, weighted * weighting_gain_squared("Wk", f), weighted * weighting_gain_squared("Wf", f))
     P = terms[:3, :] @ kinds.T  # 3 cross terms x 3 kinds

@@ -238,8 +238,8 @@ def test_a_commands_defaults_fill_only_the_sections_a_config_lacks(tmp_path):
     ('[bus]\npreset = "city-bus-12m"\n[road]\ntype = "cosine-section"\namplitude = 0.03\nwavelength = 10.6\n',
      "needs a road of one feature of type 'iso8608'"),
     ('[bus]\npreset = "yutong-zk6105"\n[road]\ntype = "iso8608"\nclass = "C"\nlength = 100.0\n', "undamped mode"),
-    ('[bus]\npreset = "city-bus-12m"\ntyre_contact_length = 0.25\n[run]\nmodel = "halfcar4"\n'
-     '[road]\ntype = "iso8608"\nclass = "C"\nlength = 100.0\n', "the spectral ride has no footprint filter yet"),
+    ('[bus]\npreset = "city-bus-12m"\ntyre_contact_length = 0.25\n[run]\nmodel = "halfcar"\n'
+     '[road]\ntype = "iso8608"\nclass = "C"\nlength = 100.0\n', "model 'halfcar' has no tyres"),
 ])
 def test_busopt_ride_bad_input_is_one_line_exit_2(tmp_path, text, fragment):
     (tmp_path / "r.toml").write_text(text)

@@ -230,8 +230,9 @@ class RideRun:
         g, lbg, ubg, row_map = [], [], [], []  # row_map: the entry of each constraint row (None: objective)
         w = np.array(p.row_seats) / p.L
         for r, road in enumerate(p.roads):
-            fn = comfort_function(p.model, len(p.row_seats), tuple(road.band), self.s.ride_frequencies)
             for v, load in p.scenarios(r):
+                fn = comfort_function(p.model, len(p.row_seats), tuple(road.band), self.s.ride_frequencies,
+                                      p.load_buses[load].tyre_contact_length)
                 aw, _, _, deflection, tyre = fn(p.bus_vector(design, load), v, w, p.gd[r], road.waviness)
                 objective, rows = p.rows(aw, deflection, tyre, p.static_tyre_loads(load))
                 for value in objective:
