@@ -46,7 +46,8 @@ from .models.common import RoadInput, model_equations, output_rows, pack, unpack
 from .roughness import footprint_filter
 from .weighting import weighting_gain_squared
 
-__all__ = ["OUTPUTS", "DEFAULT_FREQUENCIES", "GRID_KNEE", "LinearModel", "FrequencyGrid", "linear_function", "linear_model", "road_response",
+__all__ = ["OUTPUTS", "DEFAULT_FREQUENCIES", "GRID_KNEE", "LinearModel", "FrequencyGrid", "linear_function", "linear_model",
+           "linear_models", "road_response",
            "mean_squares", "sweep", "comfort_function", "second_order"]
 
 #: The rows of ``q``: axle-point accelerations [m/s^2], suspension deflections [m], dynamic tyre
@@ -96,7 +97,9 @@ def linear_function(model_name: str) -> ca.Function:
 
 @dataclass(frozen=True)
 class LinearModel:
-    """A model's linear system at rest for one bus, with the eigen-decomposition of ``A``.
+    """A model's linear system at rest for one bus, with the eigen-decomposition of ``A``; or for a
+    batch of buses of one wheelbase (:func:`linear_models`): every array then has a leading axis
+    of the buses, and every function of this module takes it alike.
 
     Attributes
     ----------
@@ -128,6 +131,17 @@ class LinearModel:
     contact_length: float = 0.0
 
 
+def _modes(A: np.ndarray) -> tuple:
+    """``(eigenvalues, V, V^-1, defect)`` of ``A`` (``..., nx, nx``); ``defect`` per matrix: 0 stable,
+    1 an undamped mode (real part ``>= 0``), 2 (nearly) repeated modes (``cond(V) > 1e8``, a
+    defective ``A``: not met by a damped bus). ``V`` of a defective matrix is replaced by ``I``."""
+    lam, V = np.linalg.eig(A)
+    undamped = np.max(lam.real, axis=-1) >= -1e-9 * np.maximum(1.0, np.max(np.abs(lam), axis=-1))
+    repeated = np.linalg.cond(V) > 1e8
+    V = np.where(repeated[..., None, None], np.eye(A.shape[-1]), V)
+    return lam, V, np.linalg.inv(V), np.where(undamped, 1, np.where(repeated, 2, 0))
+
+
 def linear_model(bus: Bus, model: str = "halfcar") -> LinearModel:
     """The linear system of ``model`` for ``bus`` (numbers), ready for :func:`road_response`.
 
@@ -141,17 +155,46 @@ def linear_model(bus: Bus, model: str = "halfcar") -> LinearModel:
     module = get_model(model)
     footprint = contact_length(bus, module)
     A, B, C, D = (np.asarray(m, dtype=float) for m in linear_function(model)(pack(module, bus)))
-    lam, V = np.linalg.eig(A)
-    if np.max(lam.real) >= -1e-9 * max(1.0, np.max(np.abs(lam))):
+    lam, V, Vinv, defect = _modes(A)
+    if defect == 1:
         raise ParameterError(
             f"run.model = {model!r} with bus.c_front = {bus.c_front:g}, c_rear = {bus.c_rear:g} N s/m has an undamped "
             "mode: its stationary response to a random road is unbounded; use a damped 'halfcar' or 'halfcar4'")
-    if np.linalg.cond(V) > 1e8:  # a defective A (repeated poles): not met by a damped bus
+    if defect == 2:
         raise ParameterError(f"run.model = {model!r}: the bus's modes are (nearly) repeated; perturb a parameter")
-    Vinv = np.linalg.inv(V)
     L = bus.cg_to_front_axle + bus.cg_to_rear_axle
     tyres = "tyre_force_front" in output_rows(module)
     return LinearModel(A, B, C, D, lam, V, Vinv @ B, float(L), tyres, float(footprint))
+
+
+def linear_models(model: str, vectors, wheelbase: float, contact_length: float = 0.0) -> tuple:
+    """The linear systems of many parameter vectors of one model at once (a design scan).
+
+    Parameters
+    ----------
+    model : str
+    vectors : array_like
+        ``(buses, parameters)``: :func:`busopt.models.common.pack` of each bus.
+    wheelbase : float
+        L [m], the same for every bus.
+    contact_length : float
+        The tyres' footprint [m], the same for every bus (checked by the caller's :func:`linear_model`).
+
+    Returns
+    -------
+    (LinearModel, ndarray of bool)
+        The batch (leading axis: the buses) and which buses are usable (asymptotically stable,
+        distinct modes: the conditions :func:`linear_model` raises on); the others hold ``V = I``
+        and must not be read.
+    """
+    vectors = np.atleast_2d(np.asarray(vectors, dtype=float))
+    count = vectors.shape[0]
+    # one mapped CasADi call: its outputs are the buses' matrices side by side (rows x count*cols)
+    mats = [np.asarray(m, dtype=float) for m in linear_function(model).map(count)(vectors.T)]
+    A, B, C, D = (m.reshape(m.shape[0], count, -1).transpose(1, 0, 2) for m in mats)
+    lam, V, Vinv, defect = _modes(A)
+    tyres = "tyre_force_front" in output_rows(get_model(model))
+    return LinearModel(A, B, C, D, lam, V, Vinv @ B, float(wheelbase), tyres, float(contact_length)), defect == 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -188,8 +231,8 @@ class FrequencyGrid:
 
 
 def road_response(lin: LinearModel, n, speed: float, rows=None, delay=None) -> np.ndarray:
-    """``H(n)`` to a unit road height, complex, shape (len(rows), len(n)): the tyres' footprint
-    filter ``sinc(n l)`` included (``lin.contact_length``).
+    """``H(n)`` to a unit road height, complex, shape (len(rows), len(n)) (a batch: (buses, rows,
+    len(n))): the tyres' footprint filter ``sinc(n l)`` included (``lin.contact_length``).
 
     Parameters
     ----------
@@ -199,8 +242,8 @@ def road_response(lin: LinearModel, n, speed: float, rows=None, delay=None) -> n
     speed : float or ndarray
         v [m/s] (an array: one speed per entry of ``n``, same shape).
     rows : (C, D), optional
-        Output rows to evaluate, as real matrices over the states and the inputs; default every
-        row of :data:`OUTPUTS` (``C = lin.C``, ``D = lin.D``).
+        Output rows to evaluate, as real matrices over the states and the inputs (with the
+        batch's leading axis); default every row of :data:`OUTPUTS` (``C = lin.C``, ``D = lin.D``).
     delay : ndarray, optional
         ``exp(-i 2 pi n L)`` if already known (:meth:`FrequencyGrid.delay`).
     """
@@ -209,18 +252,12 @@ def road_response(lin: LinearModel, n, speed: float, rows=None, delay=None) -> n
     w = 2 * math.pi * n * speed
     iw, s2 = 1j * w, -w * w
     e = np.exp(-2j * math.pi * n * lin.wheelbase) if delay is None else delay
-
-    def inputs(M):  # M @ u, u = [1, iw, -w^2] front and the same times e rear (no 6 x F array)
-        front = M[:, 0, None] + M[:, 1, None] * iw + M[:, 2, None] * s2
-        return front + (M[:, 3, None] + M[:, 4, None] * iw + M[:, 5, None] * s2) * e
-
-    modal = inputs(lin.B_modal) / (iw - lin.eigenvalues[:, None])
-    CV = C @ lin.V
-    # A sum over the modes, not numpy's @: that took 8 ms on (8 x 6) @ (6 x 2001) complex through
-    # a threaded BLAS on the shared 2-core machine (measured), the sum a fraction of it.
-    out = inputs(D)
-    for k in range(CV.shape[1]):
-        out += CV[:, k, None] * modal[k]
+    u = np.stack([np.ones_like(w), iw, s2, e, iw * e, s2 * e])  # (6, F)
+    # numpy's @ (BLAS) on the stacked matrices: measured against sums of broadcast products (CPU,
+    # 2 cores under load): one bus (8 x 6) @ (6 x 601) 0.03 against 0.07 ms, a block of 128 buses
+    # 0.8 against 9.7 ms; the mode sum C V @ modal 0.013 against 0.07 ms, 0.8 against 5 ms
+    modal = (lin.B_modal @ u) / (iw - lin.eigenvalues[..., None])
+    out = D @ u + (C @ lin.V) @ modal
     if lin.contact_length:
         out *= footprint_filter(n, lin.contact_length)
     return out
@@ -244,6 +281,7 @@ def mean_squares(lin: LinearModel, grid: FrequencyGrid, psd: np.ndarray, speed: 
     Parameters
     ----------
     lin : LinearModel
+        One bus, or a batch (:func:`linear_models`): every result then has the buses' leading axis.
     grid : FrequencyGrid
     psd : ndarray
         Gd(n) [m^3] on ``grid.n``.
@@ -261,17 +299,17 @@ def mean_squares(lin: LinearModel, grid: FrequencyGrid, psd: np.ndarray, speed: 
         ``deflection2`` [m^2] and ``tyre_load2`` [N^2]: arrays (front, rear).
     """
     rows = slice(0, len(OUTPUTS) if axles else 2)
-    H = road_response(lin, grid.n, speed, (lin.C[rows], lin.D[rows]), grid.delay(lin.wheelbase))
+    H = road_response(lin, grid.n, speed, (lin.C[..., rows, :], lin.D[..., rows, :]), grid.delay(lin.wheelbase))
     weighted = grid.weights * psd
     f = grid.n * speed
-    kinds = (weighted, weighted * weighting_gain_squared("Wk", f), weighted * weighting_gain_squared("Wf", f))
-    P = np.array([[term @ kind for kind in kinds] for term in _cross_terms(H[0], H[1])])
-    w = np.asarray(seat_fractions, dtype=float)[:, None]
-    seats = (1 - w) ** 2 * P[0] + 2 * w * (1 - w) * P[1] + w * w * P[2]
-    out = {"a2": seats[:, 0], "aw2": seats[:, 1], "awf2": seats[:, 2]}
+    kinds = np.stack([weighted, weighted * weighting_gain_squared("Wk", f), weighted * weighting_gain_squared("Wf", f)])
+    P = np.stack([term @ kinds.T for term in _cross_terms(H[..., 0, :], H[..., 1, :])], axis=-2)  # (..., 3, 3)
+    w = np.asarray(seat_fractions, dtype=float)
+    seats = np.einsum("...ck,cs->...sk", P, np.stack([(1 - w) ** 2, 2 * w * (1 - w), w * w]))
+    out = {"a2": seats[..., 0], "aw2": seats[..., 1], "awf2": seats[..., 2]}
     if axles:
-        power = (H[2:].real ** 2 + H[2:].imag ** 2) @ weighted
-        out.update(deflection2=power[:2], tyre_load2=power[2:])
+        power = (H[..., 2:, :].real ** 2 + H[..., 2:, :].imag ** 2) @ weighted
+        out.update(deflection2=power[..., :2], tyre_load2=power[..., 2:])
     return out
 
 

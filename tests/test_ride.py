@@ -17,7 +17,9 @@ from busopt.road import CosineSection, Route
 from busopt.roughness import DEFAULT_BAND, Iso8608Road
 from busopt.ride import class_speed_limits, criterion_curve, ensemble_records
 from busopt.simulate import simulate
-from busopt.spectral import FrequencyGrid, linear_model, mean_squares, road_response
+from busopt.models import get_model
+from busopt.models.common import pack
+from busopt.spectral import FrequencyGrid, linear_model, linear_models, mean_squares, road_response
 from busopt.speed_limit_settings import SpeedLimitSettings
 
 from busopt_exe import run_busopt
@@ -387,3 +389,21 @@ def test_the_tyre_unloaded_fraction_is_the_gaussian_tail_of_the_dynamic_load():
         # class A never lifts a wheel in the time domain, class E always does (the lift-off test above)
         assert low <= rear["tyre_unloaded_fraction"] <= high
     assert all(r.get("tyre_unloaded_fraction") is None for r in ensemble_records(BUS, road, [15.0], [2.95]))
+
+
+@pytest.mark.parametrize("model", ["halfcar", "halfcar4"])
+def test_a_batch_of_designs_has_each_designs_own_mean_squares_and_flags_the_undamped(model):
+    grid = FrequencyGrid.over(DEFAULT_BAND, 301)
+    psd = 256e-6 * (grid.n / 0.1) ** -2.0
+    buses = [BUS.replace(k_front=kf, c_front=c, c_rear=c) for kf in (1.5e5, 4e5) for c in (0.0, 9e3, 4e4)]
+    lin, usable = linear_models(model, [pack(get_model(model), b) for b in buses], BUS.wheelbase)
+    assert usable.tolist() == [b.c_rear > 0 for b in buses]
+    batch = mean_squares(lin, grid, psd, 13.0, [-0.2, 0.5, 1.3])
+    for i, bus in enumerate(buses):
+        if not usable[i]:
+            with pytest.raises(ParameterError, match="undamped"):
+                linear_model(bus, model)
+            continue
+        one = mean_squares(linear_model(bus, model), grid, psd, 13.0, [-0.2, 0.5, 1.3])
+        for key, value in one.items():
+            np.testing.assert_allclose(batch[key][i], value, rtol=1e-12, atol=0)

@@ -32,12 +32,12 @@ import numpy as np
 
 from ..bus import ParameterError
 from ..criteria import ComfortCriterion
-from ..models import check_dampers, get_model
+from ..models import check_dampers, contact_length, get_model
 from ..models.common import pack, unpack
 from ..ride import RIDE_LIMIT, ride_road
 from ..roughness import CLASSES
 from ..simulate import seat_name
-from ..spectral import DEFAULT_FREQUENCIES, FrequencyGrid, comfort_function, linear_model, mean_squares
+from ..spectral import DEFAULT_FREQUENCIES, FrequencyGrid, comfort_function, linear_models, mean_squares
 from ..speed_limit import road_names
 from ..validation import check_on_body
 from .nlp import IPOPT_OK, Solver
@@ -51,6 +51,9 @@ __all__ = ["RIDE_KINDS", "REPORT_FREQUENCIES", "RideProblem", "RideRun"]
 RIDE_KINDS = ("ride-comfort", "ride-travel", "ride-tyre-load", "ride-lift-off")
 #: Simpson points of every reported value (r.m.s. within 1.3e-7 of a 40 001-point grid, measured).
 REPORT_FREQUENCIES = DEFAULT_FREQUENCIES
+#: Designs evaluated at once by :meth:`RideProblem.assess` (a block holds ~ block x 8 x 601
+#: complex numbers per array: ~8 MB for halfcar4).
+ASSESS_BLOCK = 128
 
 
 class RideProblem(Problem):
@@ -90,6 +93,8 @@ class RideProblem(Problem):
             (case.name, case.apply(bus)) for case in settings.load_cases]
         self.load_names = [name for name, _ in loads]
         self.load_buses = [b for _, b in loads]
+        for b in self.load_buses:  # a footprint needs tyres (one line)
+            contact_length(b, self.model_module)
         self.load_vectors = [np.asarray(pack(self.model_module, b), float) for b in self.load_buses]
         self.set_variables(bus, self.load_buses)
         self.speeds = tuple(settings.speeds or cfg.speeds)
@@ -173,25 +178,13 @@ class RideProblem(Problem):
         values = np.full((designs.shape[0], len(self.entries)), -np.inf)
         objective = np.full(designs.shape[0], -np.inf)
         static = self.static_values(designs)
-        fractions = np.array(self.row_seats) / self.L
-        for i, design in enumerate(designs):
-            for r, road in enumerate(self.roads):
-                grid = FrequencyGrid.over(road.band, points)
-                psd = self.gd[r] * (grid.n / 0.1) ** (-road.waviness)
-                for load, bus in enumerate(self.load_buses):
-                    try:
-                        lin = linear_model(bus.replace(**dict(zip(DESIGN, design))), self.model)
-                    except ParameterError:  # an undamped design: unbounded on a random road
-                        objective[i] = np.inf
-                        continue
-                    loads = self.static_tyre_loads(load)
-                    for v in self.speeds:
-                        ms = mean_squares(lin, grid, psd, float(v), fractions)
-                        tyre = np.sqrt(ms["tyre_load2"]) if lin.has_tyres else np.zeros(2)
-                        obj, rows = self.rows(np.sqrt(ms["aw2"]), np.sqrt(ms["deflection2"]), tyre, loads)
-                        objective[i] = max(objective[i], *obj)
-                        for e, ratio in rows:
-                            values[i, e] = max(values[i, e], ratio * self.entries[e].bound)
+        for r, road in enumerate(self.roads):
+            grid = FrequencyGrid.over(road.band, points)
+            psd = self.gd[r] * (grid.n / 0.1) ** (-road.waviness)
+            for load in range(len(self.load_buses)):
+                for i in range(0, designs.shape[0], ASSESS_BLOCK):
+                    block = slice(i, i + ASSESS_BLOCK)
+                    self._spectral_rows(designs[block], grid, psd, load, objective[block], values[block])
         for e, entry in enumerate(self.entries):
             if entry.kind in STATIC_KINDS:
                 values[:, e] = static[entry.kind][:, entry.load, entry.index]
@@ -199,6 +192,23 @@ class RideProblem(Problem):
                 values[:, e] = designs[:, DESIGN.index(self.design_names[entry.index])]
         values[~np.isfinite(objective)] = np.inf
         return {"objective": objective, "values": values, "violation": self.violation(values)}
+
+    def _spectral_rows(self, designs, grid, psd, load: int, objective, values) -> None:
+        """Raise ``objective`` and the spectral entries' ``values`` (views of the designs' rows, in
+        place) to the scenarios' of one load case on one road, every design of the block at once
+        (:func:`busopt.spectral.linear_models`); an undamped design's objective becomes infinity."""
+        vectors = np.array([self.bus_vector(d, load) for d in designs], float)
+        lin, usable = linear_models(self.model, vectors, self.L, self.load_buses[load].tyre_contact_length)
+        objective[~usable] = np.inf
+        loads = self.static_tyre_loads(load)
+        fractions = np.array(self.row_seats) / self.L
+        for v in self.speeds:
+            ms = mean_squares(lin, grid, psd, float(v), fractions)
+            tyre = np.sqrt(ms["tyre_load2"]) if lin.has_tyres else np.zeros((designs.shape[0], 2))
+            obj, rows = self.rows(np.sqrt(ms["aw2"]).T, np.sqrt(ms["deflection2"]).T, tyre.T, loads)
+            objective[usable] = np.maximum(objective, np.max(obj, axis=0))[usable]
+            for e, ratio in rows:
+                values[usable, e] = np.maximum(values[:, e], ratio * self.entries[e].bound)[usable]
 
     def class_values(self, design) -> dict:
         """The objective per ISO 8608 class [m/s^2] (``sqrt(Gd_k / Gd)`` times the roughest's)."""
