@@ -11,11 +11,12 @@ import numpy as np
 import pytest
 
 from busopt.bus import Bus
+from busopt.criteria import ComfortCriterion
 from busopt.models import get_model
 from busopt.models.common import pack, parameter_index
 from busopt.optimize import OptimizeSettings, optimize
 from busopt.optimize.design import OptimizeInputs
-from busopt.optimize.ride_design import RideRun
+from busopt.optimize.ride_design import RideProblem, RideRun
 from busopt.road import Route
 from busopt.roughness import CLASSES, DEFAULT_BAND, Iso8608Road
 from busopt.spectral import FrequencyGrid, comfort_function, linear_model, mean_squares
@@ -140,6 +141,16 @@ def test_busopt_optimize_ride_writes_result_json(tmp_path):
     assert ride["by_class"]["optimum"]["D"] < ride["by_class"]["start"]["D"]
     names = [c["name"] for c in result["constraints"]]
     assert "travel: 3 sigma of the deflection at the rear axle, every scenario" in names
+    # the run's criterion (the defaults' peak) has no ensemble value: a_w is reported, and said not imposed
+    assert result["criterion"]["metric"] == "weighted_rms" and "reference only" in ride["criterion_note"]
+
+
+def test_the_ride_criterion_note_says_whether_the_limit_is_imposed():
+    inputs = OptimizeInputs(BUS, (ROUTE,), (10.0,), criterion=ComfortCriterion("weighted_rms", 0.5))
+    imposed = RideProblem(inputs, OptimizeSettings(objective="ride", comfort_constraint=True))
+    assert imposed.comfort_limit == 0.5 and imposed.criterion_note.startswith("imposed: a_w <= 0.5 m/s^2")
+    reported = RideProblem(inputs, OptimizeSettings(objective="ride"))
+    assert reported.comfort_limit is None and "reported, not imposed" in reported.criterion_note
 
 
 @pytest.mark.parametrize("text, fragment", [

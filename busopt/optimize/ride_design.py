@@ -80,6 +80,7 @@ class RideProblem(Problem):
         classes = settings.ride_classes
         self.gd = [max(CLASSES[k] for k in classes) if classes else road.roughness for road in self.roads]
         self.criterion, self.comfort_limit = self._comfort(cfg.criterion, settings.comfort_constraint)
+        self.criterion_note = self._criterion_note(cfg.criterion)
         self.metric = self.objective_metric = "weighted_rms"
         comfort_seats = tuple(settings.comfort_seats or cfg.seat_positions)
         check_on_body(comfort_seats, bus.body_range, "optimize.comfort_seats", range_unit="m")
@@ -111,6 +112,16 @@ class RideProblem(Problem):
             raise ParameterError(f"optimize.comfort_constraint with objective 'ride' bounds the ensemble a_w: set "
                                  f"comfort.metric = 'weighted_rms' (not {criterion.metric!r})")
         return ComfortCriterion("weighted_rms", RIDE_LIMIT), None
+
+    def _criterion_note(self, run_criterion: ComfortCriterion) -> str:
+        """What ``result.json``'s ``criterion`` is for this run: imposed, or only reported."""
+        if self.comfort_limit is not None:
+            return f"imposed: a_w <= {self.comfort_limit:g} m/s^2 at the comfort seats (optimize.comfort_constraint)"
+        if run_criterion.metric == "weighted_rms":
+            return f"the run's criterion ({run_criterion.describe()}), reported, not imposed (comfort_constraint = false)"
+        return (f"not imposed: the run's criterion ({run_criterion.describe()}) has no ensemble value on a random road, "
+                f"so the criterion reported is a_w with ISO 2631-1's 'not uncomfortable' {RIDE_LIMIT:g} m/s^2 as a "
+                "reference only")
 
     def _ride_entries(self) -> None:
         s, k = self.settings, self.settings.ride_sigmas
@@ -373,6 +384,7 @@ class RideRun:
                            "band": list(road.band), "gd_used": gd}
                           for name, road, gd in zip(p.road_names, p.roads, p.gd)],
                 "classes": list(self.s.ride_classes) if self.s.ride_classes else None,
+                "criterion_note": p.criterion_note,
                 "sigmas": self.s.ride_sigmas, "nlp_frequencies": self.s.ride_frequencies,
                 "report_frequencies": REPORT_FREQUENCIES,
                 "by_class": {"start": p.class_values(start_design), "optimum": p.class_values(best_design)},
