@@ -366,7 +366,10 @@ def _complex_solve(Gr, Gi, cr, ci) -> tuple:
     diagonal is ``k_jj / m_jj - w^2 + i w c_jj / m_jj`` of a mass with positive spring and damper
     (real part ``> 0`` at ``w = 0``, imaginary part ``> 0`` beyond), and the elimination keeps the
     system's physical couplings small against the diagonal (checked against numpy's pivoted
-    complex solve through the eigenvectors to 1e-10, ``tests/test_ride.py``). A quarter of the
+    complex solve through the eigenvectors to 1e-10, ``tests/test_ride.py``, and against
+    ``numpy.linalg.solve`` of the full state space on every preset and its stiff, soft, lightly and
+    heavily damped, stiff- and soft-tyred extremes at 1-30 m/s: 2.4e-12 of each term's largest value,
+    ``tests/test_spectral_elimination.py``). A quarter of the
     instructions of ``ca.solve`` on the real 2m system (halfcar 86 instead of 206, halfcar4 508
     instead of 1324).
     """
