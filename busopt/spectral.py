@@ -47,7 +47,7 @@ from .roughness import footprint_filter
 from .weighting import weighting_gain_squared
 
 __all__ = ["OUTPUTS", "DEFAULT_FREQUENCIES", "GRID_KNEE", "LinearModel", "FrequencyGrid", "linear_function", "linear_model",
-           "linear_models", "road_response",
+           "linear_models", "road_response", "spectral_sums",
            "mean_squares", "sweep", "comfort_function", "second_order"]
 
 #: The rows of ``q``: axle-point accelerations [m/s^2], suspension deflections [m], dynamic tyre
@@ -230,6 +230,24 @@ class FrequencyGrid:
         return cls(n, simpson * (s[1] - s[0]) / 3.0 / (1 / n + 1 / k))
 
 
+#: Columns per BLAS call of :func:`_product`.
+BLAS_COLUMNS = 1024
+
+
+def _product(M: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``M @ X`` for a few rows ``M`` (``..., r, k``) and many columns ``X`` (``..., k, F``), in
+    blocks of :data:`BLAS_COLUMNS` columns.
+
+    numpy's @ (BLAS) beat sums of broadcast products (CPU, 2 cores under load): one bus (8 x 6)
+    @ (6 x 601) 0.016 against 0.075 ms, a block of 128 buses 0.8 against 9.7 ms. But OpenBLAS
+    threads a larger product, and on the shared machine its threads wait: (8 x 6) @ (6 x 2001)
+    took 6.4 ms CPU at once, 0.06 ms in blocks of 1024 columns (measured).
+    """
+    if X.shape[-1] <= BLAS_COLUMNS:
+        return M @ X
+    return np.concatenate([M @ X[..., i:i + BLAS_COLUMNS] for i in range(0, X.shape[-1], BLAS_COLUMNS)], axis=-1)
+
+
 def road_response(lin: LinearModel, n, speed: float, rows=None, delay=None) -> np.ndarray:
     """``H(n)`` to a unit road height, complex, shape (len(rows), len(n)) (a batch: (buses, rows,
     len(n))): the tyres' footprint filter ``sinc(n l)`` included (``lin.contact_length``).
@@ -253,11 +271,8 @@ def road_response(lin: LinearModel, n, speed: float, rows=None, delay=None) -> n
     iw, s2 = 1j * w, -w * w
     e = np.exp(-2j * math.pi * n * lin.wheelbase) if delay is None else delay
     u = np.stack([np.ones_like(w), iw, s2, e, iw * e, s2 * e])  # (6, F)
-    # numpy's @ (BLAS) on the stacked matrices: measured against sums of broadcast products (CPU,
-    # 2 cores under load): one bus (8 x 6) @ (6 x 601) 0.03 against 0.07 ms, a block of 128 buses
-    # 0.8 against 9.7 ms; the mode sum C V @ modal 0.013 against 0.07 ms, 0.8 against 5 ms
-    modal = (lin.B_modal @ u) / (iw - lin.eigenvalues[..., None])
-    out = D @ u + (C @ lin.V) @ modal
+    modal = _product(lin.B_modal, u) / (iw - lin.eigenvalues[..., None])
+    out = _product(D, u) + _product(C @ lin.V, modal)
     if lin.contact_length:
         out *= footprint_filter(n, lin.contact_length)
     return out
@@ -300,16 +315,25 @@ def mean_squares(lin: LinearModel, grid: FrequencyGrid, psd: np.ndarray, speed: 
     """
     rows = slice(0, len(OUTPUTS) if axles else 2)
     H = road_response(lin, grid.n, speed, (lin.C[..., rows, :], lin.D[..., rows, :]), grid.delay(lin.wheelbase))
+    cross = np.stack(_cross_terms(H[..., 0, :], H[..., 1, :]), axis=-2)
+    power = H[..., 2:, :].real ** 2 + H[..., 2:, :].imag ** 2 if axles else None
+    return spectral_sums(cross, power, grid, psd, speed, seat_fractions)
+
+
+def spectral_sums(cross: np.ndarray, power, grid: FrequencyGrid, psd: np.ndarray, speed: float, seat_fractions) -> dict:
+    """The mean squares of :func:`mean_squares` from the integrands on the grid: ``cross`` (``..., 3,
+    F``) the axle points' ``|H_A|^2``, ``Re(H_A conj H_B)``, ``|H_B|^2``; ``power`` (``..., 4, F``)
+    ``|H_q|^2`` of the deflections and tyre loads, or None. Linear in both, so it maps their
+    derivatives too (:mod:`busopt.spectral_derivatives`)."""
     weighted = grid.weights * psd
     f = grid.n * speed
     kinds = np.stack([weighted, weighted * weighting_gain_squared("Wk", f), weighted * weighting_gain_squared("Wf", f)])
-    P = np.stack([term @ kinds.T for term in _cross_terms(H[..., 0, :], H[..., 1, :])], axis=-2)  # (..., 3, 3)
     w = np.asarray(seat_fractions, dtype=float)
-    seats = np.einsum("...ck,cs->...sk", P, np.stack([(1 - w) ** 2, 2 * w * (1 - w), w * w]))
+    seats = np.einsum("...ck,cs->...sk", cross @ kinds.T, np.stack([(1 - w) ** 2, 2 * w * (1 - w), w * w]))
     out = {"a2": seats[..., 0], "aw2": seats[..., 1], "awf2": seats[..., 2]}
-    if axles:
-        power = (H[..., 2:, :].real ** 2 + H[..., 2:, :].imag ** 2) @ weighted
-        out.update(deflection2=power[..., :2], tyre_load2=power[..., 2:])
+    if power is not None:
+        axles = power @ weighted
+        out.update(deflection2=axles[..., :2], tyre_load2=axles[..., 2:])
     return out
 
 

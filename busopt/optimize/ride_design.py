@@ -1,7 +1,7 @@
 """The ``ride`` objective of :func:`busopt.optimize.optimize`: the suspension that minimises the exact
 ensemble ride comfort on ISO 8608 random roads.
 
-Objective: the largest stationary a_w [m/s^2] (ISO 2631-1 Wk, :func:`busopt.spectral.comfort_function`)
+Objective: the largest stationary a_w [m/s^2] (ISO 2631-1 Wk, :func:`busopt.spectral.mean_squares`)
 at the objective seat (``objective_seat``, else the worst comfort seat) over every road, speed and
 load case. a_w^2 at a body point ``w = x / L`` is ``E|(1 - w) a_A + w a_B|^2``, a convex quadratic in
 ``w``: the worst of the comfort seats is the front-most or the rear-most, and only those two are
@@ -16,10 +16,11 @@ seats; and the closed-form sag, natural-frequency and road-friendly rows of the 
 (:meth:`busopt.optimize.nlp.Solver.design_rows`).
 
 Method: a scan of the design box evaluated in numpy (:func:`busopt.spectral.mean_squares`, the
-eigen-decomposition per design) seeds IPOPT from its best local minima; the NLP is the epigraph
-``min gamma`` with the a_w rows ``<= gamma``, its gradients exact through the CasADi transfer
-functions (``ride_frequencies`` Simpson points); every design reported is evaluated afresh in
-numpy on :data:`REPORT_FREQUENCIES` points.
+eigen-decomposition of :data:`ASSESS_BLOCK` designs at once) seeds IPOPT from its best local
+minima; the NLP is the epigraph ``min gamma`` with the a_w rows ``<= gamma``, each scenario's rows a
+:class:`busopt.spectral_derivatives.SpectralRows` (numpy on ``ride_frequencies`` Simpson points)
+whose Jacobian is the exact sum over the frequencies of the resolvent identity; every design
+reported is evaluated afresh in numpy on :data:`REPORT_FREQUENCIES` points.
 """
 
 from __future__ import annotations
@@ -33,11 +34,12 @@ import numpy as np
 from ..bus import ParameterError
 from ..criteria import ComfortCriterion
 from ..models import check_dampers, contact_length, get_model
-from ..models.common import pack, unpack
+from ..models.common import output_rows, pack, parameter_index, unpack
 from ..ride import RIDE_LIMIT, ride_road
 from ..roughness import CLASSES
 from ..simulate import seat_name
-from ..spectral import DEFAULT_FREQUENCIES, FrequencyGrid, comfort_function, linear_models, mean_squares
+from ..spectral import DEFAULT_FREQUENCIES, FrequencyGrid, linear_models, mean_squares
+from ..spectral_derivatives import SpectralRows
 from ..speed_limit import road_names
 from ..validation import check_on_body
 from .nlp import IPOPT_OK, Solver
@@ -250,11 +252,17 @@ class RideRun:
         gamma = x[-1]
         g, lbg, ubg, row_map = [], [], [], []  # row_map: the entry of each constraint row (None: objective)
         w = np.array(p.row_seats) / p.L
+        columns = [parameter_index(p.model_module, name) for name in DESIGN]
+        tyres = "tyre_force_front" in output_rows(p.model_module)
+        self.callbacks = []  # CasADi keeps no reference to a Python callback
         for r, road in enumerate(p.roads):
+            grid = FrequencyGrid.over(road.band, self.s.ride_frequencies)
+            psd = p.gd[r] * (grid.n / 0.1) ** (-road.waviness)
             for v, load in p.scenarios(r):
-                fn = comfort_function(p.model, len(p.row_seats), tuple(road.band), self.s.ride_frequencies,
-                                      p.load_buses[load].tyre_contact_length)
-                aw, _, _, deflection, tyre = fn(p.bus_vector(design, load), v, w, p.gd[r], road.waviness)
+                self.callbacks.append(SpectralRows(
+                    f"ride_rows_{r}_{len(self.callbacks)}", p.model, p.load_vectors[load], columns, grid, psd, v, w,
+                    p.L, p.load_buses[load].tyre_contact_length, tyres))
+                aw, deflection, tyre = self.callbacks[-1](ca.vertcat(*design))
                 objective, rows = p.rows(aw, deflection, tyre, p.static_tyre_loads(load))
                 for value in objective:
                     g.append(value - gamma)
