@@ -23,6 +23,11 @@ points over the ISO band; measured against adaptive ``quad`` in ``tests/test_rid
 ``n_k`` (:data:`GRID_KNEE`), where the rear wheel's lag ``exp(-i 2 pi n L)`` oscillates once per
 ``1 / L`` cycles/m. ``(i w I - A)^-1`` is applied through the eigenvectors of ``A`` (computed
 once per bus), so a speed costs a few vector operations on the grid.
+
+A tyre footprint (``bus.tyre_contact_length = l > 0``, ``halfcar4``) averages the road over the
+patch: a centred box filter, which multiplies ``H(n)`` by the real ``sinc(n l)`` and the road PSD by
+``sinc(n l)^2`` (:func:`busopt.roughness.footprint_filter`), exactly as the time-domain engine's
+averaged road (:mod:`busopt.footprint`) does for a closed-form feature.
 """
 
 from __future__ import annotations
@@ -35,11 +40,13 @@ import casadi as ca
 import numpy as np
 
 from .bus import Bus, ParameterError
-from .models import get_model
+from .models import contact_length, get_model
 from .models.common import RoadInput, model_equations, output_rows, pack, unpack
+from .roughness import footprint_filter
 from .weighting import weighting_gain_squared
 
-__all__ = ["OUTPUTS", "DEFAULT_FREQUENCIES", "GRID_KNEE", "LinearModel", "FrequencyGrid", "linear_function", "linear_model", "road_response",
+__all__ = ["OUTPUTS", "DEFAULT_FREQUENCIES", "GRID_KNEE", "LinearModel", "FrequencyGrid", "linear_function", "linear_model",
+           "linear_models", "road_response", "spectral_sums",
            "mean_squares", "sweep", "comfort_function", "second_order"]
 
 #: The rows of ``q``: axle-point accelerations [m/s^2], suspension deflections [m], dynamic tyre
@@ -89,7 +96,9 @@ def linear_function(model_name: str) -> ca.Function:
 
 @dataclass(frozen=True)
 class LinearModel:
-    """A model's linear system at rest for one bus, with the eigen-decomposition of ``A``.
+    """A model's linear system at rest for one bus, with the eigen-decomposition of ``A``; or for a
+    batch of buses of one wheelbase (:func:`linear_models`): every array then has a leading axis
+    of the buses, and every function of this module takes it alike.
 
     Attributes
     ----------
@@ -105,6 +114,8 @@ class LinearModel:
         L [m].
     has_tyres : bool
         Whether the tyre-load rows are the model's (``halfcar4``) or zero.
+    contact_length : float
+        The tyres' footprint l [m] (0: point contact), applied by :func:`road_response`.
     """
 
     A: np.ndarray
@@ -116,6 +127,18 @@ class LinearModel:
     B_modal: np.ndarray
     wheelbase: float
     has_tyres: bool
+    contact_length: float = 0.0
+
+
+def _modes(A: np.ndarray) -> tuple:
+    """``(eigenvalues, V, V^-1, defect)`` of ``A`` (``..., nx, nx``); ``defect`` per matrix: 0 stable,
+    1 an undamped mode (real part ``>= 0``), 2 (nearly) repeated modes (``cond(V) > 1e8``, a
+    defective ``A``: not met by a damped bus). ``V`` of a defective matrix is replaced by ``I``."""
+    lam, V = np.linalg.eig(A)
+    undamped = np.max(lam.real, axis=-1) >= -1e-9 * np.maximum(1.0, np.max(np.abs(lam), axis=-1))
+    repeated = np.linalg.cond(V) > 1e8
+    V = np.where(repeated[..., None, None], np.eye(A.shape[-1]), V)
+    return lam, V, np.linalg.inv(V), np.where(undamped, 1, np.where(repeated, 2, 0))
 
 
 def linear_model(bus: Bus, model: str = "halfcar") -> LinearModel:
@@ -125,25 +148,52 @@ def linear_model(bus: Bus, model: str = "halfcar") -> LinearModel:
     ------
     ParameterError
         When the model is not asymptotically stable (an undamped mode: ``paper``, or zero
-        damping): its stationary response to a random road is unbounded; or when the bus has a
-        tyre footprint (``tyre_contact_length``), which the spectral path does not filter by yet.
+        damping): its stationary response to a random road is unbounded; or a tyre footprint
+        (``tyre_contact_length``) on a model without tyres (:func:`busopt.models.contact_length`).
     """
-    if bus.tyre_contact_length:
-        raise ParameterError(f"bus.tyre_contact_length = {bus.tyre_contact_length:g} m: the spectral ride has no "
-                             "footprint filter yet; set it to 0 for busopt ride and optimize.objective = 'ride'")
     module = get_model(model)
+    footprint = contact_length(bus, module)
     A, B, C, D = (np.asarray(m, dtype=float) for m in linear_function(model)(pack(module, bus)))
-    lam, V = np.linalg.eig(A)
-    if np.max(lam.real) >= -1e-9 * max(1.0, np.max(np.abs(lam))):
+    lam, V, Vinv, defect = _modes(A)
+    if defect == 1:
         raise ParameterError(
             f"run.model = {model!r} with bus.c_front = {bus.c_front:g}, c_rear = {bus.c_rear:g} N s/m has an undamped "
             "mode: its stationary response to a random road is unbounded; use a damped 'halfcar' or 'halfcar4'")
-    if np.linalg.cond(V) > 1e8:  # a defective A (repeated poles): not met by a damped bus
+    if defect == 2:
         raise ParameterError(f"run.model = {model!r}: the bus's modes are (nearly) repeated; perturb a parameter")
-    Vinv = np.linalg.inv(V)
     L = bus.cg_to_front_axle + bus.cg_to_rear_axle
     tyres = "tyre_force_front" in output_rows(module)
-    return LinearModel(A, B, C, D, lam, V, Vinv @ B, float(L), tyres)
+    return LinearModel(A, B, C, D, lam, V, Vinv @ B, float(L), tyres, float(footprint))
+
+
+def linear_models(model: str, vectors, wheelbase: float, contact_length: float = 0.0) -> tuple:
+    """The linear systems of many parameter vectors of one model at once (a design scan).
+
+    Parameters
+    ----------
+    model : str
+    vectors : array_like
+        ``(buses, parameters)``: :func:`busopt.models.common.pack` of each bus.
+    wheelbase : float
+        L [m], the same for every bus.
+    contact_length : float
+        The tyres' footprint [m], the same for every bus (checked by the caller's :func:`linear_model`).
+
+    Returns
+    -------
+    (LinearModel, ndarray of bool)
+        The batch (leading axis: the buses) and which buses are usable (asymptotically stable,
+        distinct modes: the conditions :func:`linear_model` raises on); the others hold ``V = I``
+        and must not be read.
+    """
+    vectors = np.atleast_2d(np.asarray(vectors, dtype=float))
+    count = vectors.shape[0]
+    # one mapped CasADi call: its outputs are the buses' matrices side by side (rows x count*cols)
+    mats = [np.asarray(m, dtype=float) for m in linear_function(model).map(count)(vectors.T)]
+    A, B, C, D = (m.reshape(m.shape[0], count, -1).transpose(1, 0, 2) for m in mats)
+    lam, V, Vinv, defect = _modes(A)
+    tyres = "tyre_force_front" in output_rows(get_model(model))
+    return LinearModel(A, B, C, D, lam, V, Vinv @ B, float(wheelbase), tyres, float(contact_length)), defect == 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -181,8 +231,27 @@ class FrequencyGrid:
         return cls(n, simpson * (s[1] - s[0]) / 3.0 / (1 / n + 1 / k))
 
 
+#: Columns per BLAS call of :func:`_product`.
+BLAS_COLUMNS = 1024
+
+
+def _product(M: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``M @ X`` for a few rows ``M`` (``..., r, k``) and many columns ``X`` (``..., k, F``), in
+    blocks of :data:`BLAS_COLUMNS` columns.
+
+    numpy's @ (BLAS) beat sums of broadcast products (CPU, 2 cores under load): one bus (8 x 6)
+    @ (6 x 601) 0.016 against 0.075 ms, a block of 128 buses 0.8 against 9.7 ms. But OpenBLAS
+    threads a larger product, and on the shared machine its threads wait: (8 x 6) @ (6 x 2001)
+    took 6.4 ms CPU at once, 0.06 ms in blocks of 1024 columns (measured).
+    """
+    if X.shape[-1] <= BLAS_COLUMNS:
+        return M @ X
+    return np.concatenate([M @ X[..., i:i + BLAS_COLUMNS] for i in range(0, X.shape[-1], BLAS_COLUMNS)], axis=-1)
+
+
 def road_response(lin: LinearModel, n, speed: float, rows=None, delay=None) -> np.ndarray:
-    """``H(n)`` to a unit road height, complex, shape (len(rows), len(n)).
+    """``H(n)`` to a unit road height, complex, shape (len(rows), len(n)) (a batch: (buses, rows,
+    len(n))): the tyres' footprint filter ``sinc(n l)`` included (``lin.contact_length``).
 
     Parameters
     ----------
@@ -192,8 +261,8 @@ def road_response(lin: LinearModel, n, speed: float, rows=None, delay=None) -> n
     speed : float or ndarray
         v [m/s] (an array: one speed per entry of ``n``, same shape).
     rows : (C, D), optional
-        Output rows to evaluate, as real matrices over the states and the inputs; default every
-        row of :data:`OUTPUTS` (``C = lin.C``, ``D = lin.D``).
+        Output rows to evaluate, as real matrices over the states and the inputs (with the
+        batch's leading axis); default every row of :data:`OUTPUTS` (``C = lin.C``, ``D = lin.D``).
     delay : ndarray, optional
         ``exp(-i 2 pi n L)`` if already known (:meth:`FrequencyGrid.delay`).
     """
@@ -202,18 +271,11 @@ def road_response(lin: LinearModel, n, speed: float, rows=None, delay=None) -> n
     w = 2 * math.pi * n * speed
     iw, s2 = 1j * w, -w * w
     e = np.exp(-2j * math.pi * n * lin.wheelbase) if delay is None else delay
-
-    def inputs(M):  # M @ u, u = [1, iw, -w^2] front and the same times e rear (no 6 x F array)
-        front = M[:, 0, None] + M[:, 1, None] * iw + M[:, 2, None] * s2
-        return front + (M[:, 3, None] + M[:, 4, None] * iw + M[:, 5, None] * s2) * e
-
-    modal = inputs(lin.B_modal) / (iw - lin.eigenvalues[:, None])
-    CV = C @ lin.V
-    # A sum over the modes, not numpy's @: that took 8 ms on (8 x 6) @ (6 x 2001) complex through
-    # a threaded BLAS on the shared 2-core machine (measured), the sum a fraction of it.
-    out = inputs(D)
-    for k in range(CV.shape[1]):
-        out += CV[:, k, None] * modal[k]
+    u = np.stack([np.ones_like(w), iw, s2, e, iw * e, s2 * e])  # (6, F)
+    modal = _product(lin.B_modal, u) / (iw - lin.eigenvalues[..., None])
+    out = _product(D, u) + _product(C @ lin.V, modal)
+    if lin.contact_length:
+        out *= footprint_filter(n, lin.contact_length)
     return out
 
 
@@ -235,6 +297,7 @@ def mean_squares(lin: LinearModel, grid: FrequencyGrid, psd: np.ndarray, speed: 
     Parameters
     ----------
     lin : LinearModel
+        One bus, or a batch (:func:`linear_models`): every result then has the buses' leading axis.
     grid : FrequencyGrid
     psd : ndarray
         Gd(n) [m^3] on ``grid.n``.
@@ -252,17 +315,26 @@ def mean_squares(lin: LinearModel, grid: FrequencyGrid, psd: np.ndarray, speed: 
         ``deflection2`` [m^2] and ``tyre_load2`` [N^2]: arrays (front, rear).
     """
     rows = slice(0, len(OUTPUTS) if axles else 2)
-    H = road_response(lin, grid.n, speed, (lin.C[rows], lin.D[rows]), grid.delay(lin.wheelbase))
+    H = road_response(lin, grid.n, speed, (lin.C[..., rows, :], lin.D[..., rows, :]), grid.delay(lin.wheelbase))
+    cross = np.stack(_cross_terms(H[..., 0, :], H[..., 1, :]), axis=-2)
+    power = H[..., 2:, :].real ** 2 + H[..., 2:, :].imag ** 2 if axles else None
+    return spectral_sums(cross, power, grid, psd, speed, seat_fractions)
+
+
+def spectral_sums(cross: np.ndarray, power, grid: FrequencyGrid, psd: np.ndarray, speed: float, seat_fractions) -> dict:
+    """The mean squares of :func:`mean_squares` from the integrands on the grid: ``cross`` (``..., 3,
+    F``) the axle points' ``|H_A|^2``, ``Re(H_A conj H_B)``, ``|H_B|^2``; ``power`` (``..., 4, F``)
+    ``|H_q|^2`` of the deflections and tyre loads, or None. Linear in both, so it maps their
+    derivatives too (:mod:`busopt.spectral_derivatives`)."""
     weighted = grid.weights * psd
     f = grid.n * speed
-    kinds = (weighted, weighted * weighting_gain_squared("Wk", f), weighted * weighting_gain_squared("Wf", f))
-    P = np.array([[term @ kind for kind in kinds] for term in _cross_terms(H[0], H[1])])
-    w = np.asarray(seat_fractions, dtype=float)[:, None]
-    seats = (1 - w) ** 2 * P[0] + 2 * w * (1 - w) * P[1] + w * w * P[2]
-    out = {"a2": seats[:, 0], "aw2": seats[:, 1], "awf2": seats[:, 2]}
-    if axles:
-        power = (H[2:].real ** 2 + H[2:].imag ** 2) @ weighted
-        out.update(deflection2=power[:2], tyre_load2=power[2:])
+    kinds = np.stack([weighted, weighted * weighting_gain_squared("Wk", f), weighted * weighting_gain_squared("Wf", f)])
+    w = np.asarray(seat_fractions, dtype=float)
+    seats = np.einsum("...ck,cs->...sk", cross @ kinds.T, np.stack([(1 - w) ** 2, 2 * w * (1 - w), w * w]))
+    out = {"a2": seats[..., 0], "aw2": seats[..., 1], "awf2": seats[..., 2]}
+    if power is not None:
+        axles = power @ weighted
+        out.update(deflection2=axles[..., :2], tyre_load2=axles[..., 2:])
     return out
 
 
@@ -319,7 +391,10 @@ def _complex_solve(Gr, Gi, cr, ci) -> tuple:
     diagonal is ``k_jj / m_jj - w^2 + i w c_jj / m_jj`` of a mass with positive spring and damper
     (real part ``> 0`` at ``w = 0``, imaginary part ``> 0`` beyond), and the elimination keeps the
     system's physical couplings small against the diagonal (checked against numpy's pivoted
-    complex solve through the eigenvectors to 1e-10, ``tests/test_ride.py``). A quarter of the
+    complex solve through the eigenvectors to 1e-10, ``tests/test_ride.py``, and against
+    ``numpy.linalg.solve`` of the full state space on every preset and its stiff, soft, lightly and
+    heavily damped, stiff- and soft-tyred extremes at 1-30 m/s: 2.4e-12 of each term's largest value,
+    ``tests/test_spectral_elimination.py``). A quarter of the
     instructions of ``ca.solve`` on the real 2m system (halfcar 86 instead of 206, halfcar4 508
     instead of 1324).
     """
@@ -389,7 +464,8 @@ def _frequency_terms(model_name: str) -> ca.Function:
 
 
 @functools.lru_cache(maxsize=None)
-def comfort_function(model_name: str, seats: int, band: tuple, frequencies: int = DEFAULT_FREQUENCIES) -> ca.Function:
+def comfort_function(model_name: str, seats: int, band: tuple, frequencies: int = DEFAULT_FREQUENCIES,
+                     contact_length: float = 0.0) -> ca.Function:
     """Spectral comfort as a differentiable CasADi function, for an optimiser.
 
     ``(p, v, w, gd, waviness) -> (weighted_rms, rms, sickness_rms, deflection_rms, tyre_load_rms)``:
@@ -399,8 +475,9 @@ def comfort_function(model_name: str, seats: int, band: tuple, frequencies: int 
     parameter vector ``p`` (:func:`busopt.models.common.pack`) at speed ``v`` [m/s] on an ISO 8608
     road of roughness ``gd`` [m^3] and ``waviness`` over ``band`` [cycles/m]. The same equations
     and quadrature as :func:`mean_squares`, in real arithmetic: the resolvent by ``ca.solve`` of a
-    real system per frequency (:func:`_resolvent`), mapped over the grid. Built once per (model,
-    seats, band, frequencies).
+    real system per frequency (:func:`_resolvent`), mapped over the grid; a tyre footprint of
+    ``contact_length`` [m] weights the grid by ``sinc(n l)^2`` (module docstring). Built once per
+    (model, seats, band, frequencies, contact_length).
     """
     model = get_model(model_name)
     grid = FrequencyGrid.over(tuple(band), frequencies)
@@ -411,7 +488,7 @@ def comfort_function(model_name: str, seats: int, band: tuple, frequencies: int 
     L = unpack(model, p).cg_to_front_axle + unpack(model, p).cg_to_rear_axle
     n = ca.DM(grid.n).T
     terms = _frequency_terms(model_name).map(frequencies)(A, B, C, D, n, v, L)  # 7 x F
-    weighted = ca.DM(grid.weights).T * gd * (n / 0.1) ** (-wav)
+    weighted = ca.DM(grid.weights * footprint_filter(grid.n, contact_length) ** 2).T * gd * (n / 0.1) ** (-wav)
     f = n * v
     kinds = ca.vertcat(weighted, weighted * weighting_gain_squared("Wk", f), weighted * weighting_gain_squared("Wf", f))
     P = terms[:3, :] @ kinds.T  # 3 cross terms x 3 kinds

@@ -1,7 +1,7 @@
 """The ``ride`` objective of :func:`busopt.optimize.optimize`: the suspension that minimises the exact
 ensemble ride comfort on ISO 8608 random roads.
 
-Objective: the largest stationary a_w [m/s^2] (ISO 2631-1 Wk, :func:`busopt.spectral.comfort_function`)
+Objective: the largest stationary a_w [m/s^2] (ISO 2631-1 Wk, :func:`busopt.spectral.mean_squares`)
 at the objective seat (``objective_seat``, else the worst comfort seat) over every road, speed and
 load case. a_w^2 at a body point ``w = x / L`` is ``E|(1 - w) a_A + w a_B|^2``, a convex quadratic in
 ``w``: the worst of the comfort seats is the front-most or the rear-most, and only those two are
@@ -16,10 +16,11 @@ seats; and the closed-form sag, natural-frequency and road-friendly rows of the 
 (:meth:`busopt.optimize.nlp.Solver.design_rows`).
 
 Method: a scan of the design box evaluated in numpy (:func:`busopt.spectral.mean_squares`, the
-eigen-decomposition per design) seeds IPOPT from its best local minima; the NLP is the epigraph
-``min gamma`` with the a_w rows ``<= gamma``, its gradients exact through the CasADi transfer
-functions (``ride_frequencies`` Simpson points); every design reported is evaluated afresh in
-numpy on :data:`REPORT_FREQUENCIES` points.
+eigen-decomposition of :data:`ASSESS_BLOCK` designs at once) seeds IPOPT from its best local
+minima; the NLP is the epigraph ``min gamma`` with the a_w rows ``<= gamma``, each scenario's rows a
+:class:`busopt.spectral_derivatives.SpectralRows` (numpy on ``ride_frequencies`` Simpson points)
+whose Jacobian is the exact sum over the frequencies of the resolvent identity; every design
+reported is evaluated afresh in numpy on :data:`REPORT_FREQUENCIES` points.
 """
 
 from __future__ import annotations
@@ -32,12 +33,13 @@ import numpy as np
 
 from ..bus import ParameterError
 from ..criteria import ComfortCriterion
-from ..models import check_dampers, get_model
-from ..models.common import pack, unpack
+from ..models import check_dampers, contact_length, get_model
+from ..models.common import output_rows, pack, parameter_index, unpack
 from ..ride import RIDE_LIMIT, ride_road
 from ..roughness import CLASSES
 from ..simulate import seat_name
-from ..spectral import DEFAULT_FREQUENCIES, FrequencyGrid, comfort_function, linear_model, mean_squares
+from ..spectral import DEFAULT_FREQUENCIES, FrequencyGrid, linear_models, mean_squares
+from ..spectral_derivatives import SpectralRows
 from ..speed_limit import road_names
 from ..validation import check_on_body
 from .nlp import IPOPT_OK, Solver
@@ -51,6 +53,9 @@ __all__ = ["RIDE_KINDS", "REPORT_FREQUENCIES", "RideProblem", "RideRun"]
 RIDE_KINDS = ("ride-comfort", "ride-travel", "ride-tyre-load", "ride-lift-off")
 #: Simpson points of every reported value (r.m.s. within 1.3e-7 of a 40 001-point grid, measured).
 REPORT_FREQUENCIES = DEFAULT_FREQUENCIES
+#: Designs evaluated at once by :meth:`RideProblem.assess` (a block holds ~ block x 8 x 601
+#: complex numbers per array: ~8 MB for halfcar4).
+ASSESS_BLOCK = 128
 
 
 class RideProblem(Problem):
@@ -77,6 +82,7 @@ class RideProblem(Problem):
         classes = settings.ride_classes
         self.gd = [max(CLASSES[k] for k in classes) if classes else road.roughness for road in self.roads]
         self.criterion, self.comfort_limit = self._comfort(cfg.criterion, settings.comfort_constraint)
+        self.criterion_note = self._criterion_note(cfg.criterion)
         self.metric = self.objective_metric = "weighted_rms"
         comfort_seats = tuple(settings.comfort_seats or cfg.seat_positions)
         check_on_body(comfort_seats, bus.body_range, "optimize.comfort_seats", range_unit="m")
@@ -90,6 +96,8 @@ class RideProblem(Problem):
             (case.name, case.apply(bus)) for case in settings.load_cases]
         self.load_names = [name for name, _ in loads]
         self.load_buses = [b for _, b in loads]
+        for b in self.load_buses:  # a footprint needs tyres (one line)
+            contact_length(b, self.model_module)
         self.load_vectors = [np.asarray(pack(self.model_module, b), float) for b in self.load_buses]
         self.set_variables(bus, self.load_buses)
         self.speeds = tuple(settings.speeds or cfg.speeds)
@@ -106,6 +114,16 @@ class RideProblem(Problem):
             raise ParameterError(f"optimize.comfort_constraint with objective 'ride' bounds the ensemble a_w: set "
                                  f"comfort.metric = 'weighted_rms' (not {criterion.metric!r})")
         return ComfortCriterion("weighted_rms", RIDE_LIMIT), None
+
+    def _criterion_note(self, run_criterion: ComfortCriterion) -> str:
+        """What ``result.json``'s ``criterion`` is for this run: imposed, or only reported."""
+        if self.comfort_limit is not None:
+            return f"imposed: a_w <= {self.comfort_limit:g} m/s^2 at the comfort seats (optimize.comfort_constraint)"
+        if run_criterion.metric == "weighted_rms":
+            return f"the run's criterion ({run_criterion.describe()}), reported, not imposed (comfort_constraint = false)"
+        return (f"not imposed: the run's criterion ({run_criterion.describe()}) has no ensemble value on a random road, "
+                f"so the criterion reported is a_w with ISO 2631-1's 'not uncomfortable' {RIDE_LIMIT:g} m/s^2 as a "
+                "reference only")
 
     def _ride_entries(self) -> None:
         s, k = self.settings, self.settings.ride_sigmas
@@ -173,25 +191,13 @@ class RideProblem(Problem):
         values = np.full((designs.shape[0], len(self.entries)), -np.inf)
         objective = np.full(designs.shape[0], -np.inf)
         static = self.static_values(designs)
-        fractions = np.array(self.row_seats) / self.L
-        for i, design in enumerate(designs):
-            for r, road in enumerate(self.roads):
-                grid = FrequencyGrid.over(road.band, points)
-                psd = self.gd[r] * (grid.n / 0.1) ** (-road.waviness)
-                for load, bus in enumerate(self.load_buses):
-                    try:
-                        lin = linear_model(bus.replace(**dict(zip(DESIGN, design))), self.model)
-                    except ParameterError:  # an undamped design: unbounded on a random road
-                        objective[i] = np.inf
-                        continue
-                    loads = self.static_tyre_loads(load)
-                    for v in self.speeds:
-                        ms = mean_squares(lin, grid, psd, float(v), fractions)
-                        tyre = np.sqrt(ms["tyre_load2"]) if lin.has_tyres else np.zeros(2)
-                        obj, rows = self.rows(np.sqrt(ms["aw2"]), np.sqrt(ms["deflection2"]), tyre, loads)
-                        objective[i] = max(objective[i], *obj)
-                        for e, ratio in rows:
-                            values[i, e] = max(values[i, e], ratio * self.entries[e].bound)
+        for r, road in enumerate(self.roads):
+            grid = FrequencyGrid.over(road.band, points)
+            psd = self.gd[r] * (grid.n / 0.1) ** (-road.waviness)
+            for load in range(len(self.load_buses)):
+                for i in range(0, designs.shape[0], ASSESS_BLOCK):
+                    block = slice(i, i + ASSESS_BLOCK)
+                    self._spectral_rows(designs[block], grid, psd, load, objective[block], values[block])
         for e, entry in enumerate(self.entries):
             if entry.kind in STATIC_KINDS:
                 values[:, e] = static[entry.kind][:, entry.load, entry.index]
@@ -199,6 +205,23 @@ class RideProblem(Problem):
                 values[:, e] = designs[:, DESIGN.index(self.design_names[entry.index])]
         values[~np.isfinite(objective)] = np.inf
         return {"objective": objective, "values": values, "violation": self.violation(values)}
+
+    def _spectral_rows(self, designs, grid, psd, load: int, objective, values) -> None:
+        """Raise ``objective`` and the spectral entries' ``values`` (views of the designs' rows, in
+        place) to the scenarios' of one load case on one road, every design of the block at once
+        (:func:`busopt.spectral.linear_models`); an undamped design's objective becomes infinity."""
+        vectors = np.array([self.bus_vector(d, load) for d in designs], float)
+        lin, usable = linear_models(self.model, vectors, self.L, self.load_buses[load].tyre_contact_length)
+        objective[~usable] = np.inf
+        loads = self.static_tyre_loads(load)
+        fractions = np.array(self.row_seats) / self.L
+        for v in self.speeds:
+            ms = mean_squares(lin, grid, psd, float(v), fractions)
+            tyre = np.sqrt(ms["tyre_load2"]) if lin.has_tyres else np.zeros((designs.shape[0], 2))
+            obj, rows = self.rows(np.sqrt(ms["aw2"]).T, np.sqrt(ms["deflection2"]).T, tyre.T, loads)
+            objective[usable] = np.maximum(objective, np.max(obj, axis=0))[usable]
+            for e, ratio in rows:
+                values[usable, e] = np.maximum(values[:, e], ratio * self.entries[e].bound)[usable]
 
     def class_values(self, design) -> dict:
         """The objective per ISO 8608 class [m/s^2] (``sqrt(Gd_k / Gd)`` times the roughest's)."""
@@ -229,10 +252,17 @@ class RideRun:
         gamma = x[-1]
         g, lbg, ubg, row_map = [], [], [], []  # row_map: the entry of each constraint row (None: objective)
         w = np.array(p.row_seats) / p.L
+        columns = [parameter_index(p.model_module, name) for name in DESIGN]
+        tyres = "tyre_force_front" in output_rows(p.model_module)
+        self.callbacks = []  # CasADi keeps no reference to a Python callback
         for r, road in enumerate(p.roads):
-            fn = comfort_function(p.model, len(p.row_seats), tuple(road.band), self.s.ride_frequencies)
+            grid = FrequencyGrid.over(road.band, self.s.ride_frequencies)
+            psd = p.gd[r] * (grid.n / 0.1) ** (-road.waviness)
             for v, load in p.scenarios(r):
-                aw, _, _, deflection, tyre = fn(p.bus_vector(design, load), v, w, p.gd[r], road.waviness)
+                self.callbacks.append(SpectralRows(
+                    f"ride_rows_{r}_{len(self.callbacks)}", p.model, p.load_vectors[load], columns, grid, psd, v, w,
+                    p.L, p.load_buses[load].tyre_contact_length, tyres))
+                aw, deflection, tyre = self.callbacks[-1](ca.vertcat(*design))
                 objective, rows = p.rows(aw, deflection, tyre, p.static_tyre_loads(load))
                 for value in objective:
                     g.append(value - gamma)
@@ -362,6 +392,7 @@ class RideRun:
                            "band": list(road.band), "gd_used": gd}
                           for name, road, gd in zip(p.road_names, p.roads, p.gd)],
                 "classes": list(self.s.ride_classes) if self.s.ride_classes else None,
+                "criterion_note": p.criterion_note,
                 "sigmas": self.s.ride_sigmas, "nlp_frequencies": self.s.ride_frequencies,
                 "report_frequencies": REPORT_FREQUENCIES,
                 "by_class": {"start": p.class_values(start_design), "optimum": p.class_values(best_design)},
