@@ -29,7 +29,10 @@ Methods (one process, ``time.perf_counter``, median of warm runs in interleaved 
 ``ride NLP``
     One IPOPT start of ``[optimize] objective = "ride"`` (:class:`busopt.optimize.ride_design.RideRun`,
     halfcar, class C, 10 and 15 m/s, stiffness free, default constraints) from k = 300 / 400 kN/m,
-    after the NLP's build (timed apart): wall time, IPOPT iterations, time in ``jac_g``.
+    after the NLP's build (timed apart): wall and CPU time, IPOPT iterations, time in ``jac_g``.
+``design scan``
+    The scan of the same objective over 784 designs x 3 speeds (:func:`_design_scan`): blocked
+    against design by design, CPU time in this process.
 
 Accuracy: the time-domain a_w over the second period against the spectral a_w at the three
 default seats (the line-sum quadrature and the transient's residue; ``tests/test_ride.py``).
@@ -59,7 +62,7 @@ for _p in (ROOT, ROOT / "tests"):
 
 import numpy as np  # noqa: E402
 
-from busopt.bus import Bus  # noqa: E402
+from busopt.bus import Bus, ParameterError  # noqa: E402
 from busopt.crossing import seat_integrals  # noqa: E402
 from busopt.ride import ensemble_records  # noqa: E402
 from busopt.road import Route  # noqa: E402
@@ -117,7 +120,7 @@ def _time_domain(bus: Bus, length: float) -> tuple:
 
 
 def _ride_nlp(bus: Bus) -> dict:
-    """The ride NLP: build once, then one start (three times: median)."""
+    """The ride NLP: build once, then one start (three times: median, wall and CPU)."""
     from busopt.optimize import OptimizeSettings
     from busopt.optimize.design import OptimizeInputs
     from busopt.optimize.ride_design import RideRun
@@ -125,11 +128,52 @@ def _ride_nlp(bus: Bus) -> dict:
     inputs = OptimizeInputs(bus, (route,), (10.0, 15.0))
     run, build = _timed(lambda: RideRun(inputs, OptimizeSettings(objective="ride"), lambda m: None))
     design = run.p.full_design([3e5, 4e5])
-    starts = [_timed(lambda: run.run_start("bench", design)) for _ in range(3)]
-    stats = run.nlp.stats()
+    starts, cpu = [], []
+    for _ in range(3):
+        c0 = time.process_time()
+        starts.append(_timed(lambda: run.run_start("bench", design)))
+        cpu.append(time.process_time() - c0)
+    stats = run.nlp.stats()  # of the last start
     return {"build_seconds": build, "seconds": statistics.median(t for _, t in starts),
-            "iterations": starts[0][0]["iterations"], "status": starts[0][0]["status"],
-            "jac_g_seconds": stats["t_wall_nlp_jac_g"], "jac_g_calls": stats["n_call_nlp_jac_g"]}
+            "cpu_seconds": statistics.median(cpu), "iterations": starts[0][0]["iterations"],
+            "status": starts[0][0]["status"], "jac_g_seconds": stats["t_wall_nlp_jac_g"],
+            "jac_g_cpu_seconds": stats["t_proc_nlp_jac_g"], "jac_g_calls": stats["n_call_nlp_jac_g"]}
+
+
+def _design_scan(bus: Bus, quick: bool) -> dict:
+    """The design scan of ``objective = "ride"`` (halfcar, class C, 8/12/16 m/s, springs and dampers
+    free, 28 x 28 x 1 x 1 or 7 x 7 x 4 x 4 = 784 designs; ``--quick``: 7 x 7 x 2 x 2): the blocked
+    :meth:`RideProblem.assess` against the design-by-design loop it replaced (a LinearModel and
+    :func:`mean_squares` per design and speed), CPU seconds, in this process."""
+    from busopt.optimize import OptimizeSettings
+    from busopt.optimize.design import OptimizeInputs
+    from busopt.optimize.ride_design import RideProblem
+    from busopt.optimize.problem import DESIGN
+    route = Route.single(Iso8608Road(length=200.0, road_class="C"))
+    p = RideProblem(OptimizeInputs(bus, (route,), (8.0, 12.0, 16.0)), OptimizeSettings(objective="ride", free_damping=True))
+    kd = 2 if quick else 4
+    axes = [np.linspace(*p.box[n], 7 if n.startswith("k_") else kd) for n in DESIGN]
+    designs = np.stack([m.ravel() for m in np.meshgrid(*axes, indexing="ij")], axis=1)
+    grid = FrequencyGrid.over(DEFAULT_BAND, p.settings.ride_frequencies)
+    psd = p.gd[0] * (grid.n / 0.1) ** -2.0
+    fractions = np.array(p.row_seats) / p.L
+
+    def loop():
+        for d in designs:
+            try:
+                lin = linear_model(bus.replace(**dict(zip(DESIGN, d))), "halfcar")
+            except ParameterError:  # undamped: scored infinity
+                continue
+            for v in p.speeds:
+                mean_squares(lin, grid, psd, v, fractions)
+
+    out = {"designs": int(designs.shape[0]), "speeds": len(p.speeds)}
+    for name, fn in (("blocked_cpu_seconds", lambda: p.assess(designs, accuracy="scan")), ("loop_cpu_seconds", loop)):
+        start = time.process_time()
+        fn()
+        out[name] = time.process_time() - start
+    out["ratio"] = out["loop_cpu_seconds"] / out["blocked_cpu_seconds"]
+    return out
 
 
 def _cpu_ms(fn, seconds: float) -> float:
@@ -165,7 +209,7 @@ def run(quick: bool = False) -> dict:
     seconds, error = _time_domain(bus, length)
     one = cases[0]["median_ms"]["one speed"]
     return {"goal": GOAL, "frequencies": FREQUENCIES, "seats": SEATS, "speed": SPEED, "cases": cases,
-            "ride_nlp": _ride_nlp(bus),
+            "ride_nlp": _ride_nlp(bus), "design_scan": _design_scan(bus, quick),
             "time_domain": {"length": 2 * length, "seconds": seconds, "worst_rel_aw_difference": error,
                             "ratio_to_one_speed": seconds / (one * 1e-3)}}
 
@@ -184,8 +228,13 @@ def main(argv=None) -> int:
         cells = ", ".join(f"{k} {v:.3g} ms (CPU {case['cpu_ms'][k]:.3g})" for k, v in case["median_ms"].items())
         print(f"{case['model']}: {cells} -> {'pass' if case['pass'] else 'FAIL'}")
     nlp = result["ride_nlp"]
-    print(f"ride NLP: build {nlp['build_seconds']:.2f} s, one start {nlp['seconds']:.3f} s ({nlp['iterations']} "
-          f"iterations, {nlp['status']}; jac_g {1e3 * nlp['jac_g_seconds'] / max(nlp['jac_g_calls'], 1):.1f} ms a call)")
+    calls = max(nlp["jac_g_calls"], 1)
+    print(f"ride NLP: build {nlp['build_seconds']:.2f} s, one start {nlp['seconds']:.3f} s (CPU {nlp['cpu_seconds']:.3f};"
+          f" {nlp['iterations']} iterations, {nlp['status']}; jac_g {1e3 * nlp['jac_g_seconds'] / calls:.1f} ms a call, "
+          f"CPU {1e3 * nlp['jac_g_cpu_seconds'] / calls:.1f})")
+    scan = result["design_scan"]
+    print(f"design scan, {scan['designs']} designs x {scan['speeds']} speeds: CPU {scan['blocked_cpu_seconds']:.2f} s "
+          f"blocked, {scan['loop_cpu_seconds']:.2f} s design by design ({scan['ratio']:.2g}x)")
     td = result["time_domain"]
     print(f"time domain, {td['length']:g} m at {SPEED:g} m/s: {td['seconds']:.2f} s "
           f"({td['ratio_to_one_speed']:.3g}x one spectral speed), a_w within {td['worst_rel_aw_difference']:.2g}")

@@ -235,14 +235,10 @@ BLAS_COLUMNS = 1024
 
 
 def _product(M: np.ndarray, X: np.ndarray) -> np.ndarray:
-    """``M @ X`` for a few rows ``M`` (``..., r, k``) and many columns ``X`` (``..., k, F``), in
-    blocks of :data:`BLAS_COLUMNS` columns.
-
-    numpy's @ (BLAS) beat sums of broadcast products (CPU, 2 cores under load): one bus (8 x 6)
-    @ (6 x 601) 0.016 against 0.075 ms, a block of 128 buses 0.8 against 9.7 ms. But OpenBLAS
-    threads a larger product, and on the shared machine its threads wait: (8 x 6) @ (6 x 2001)
-    took 6.4 ms CPU at once, 0.06 ms in blocks of 1024 columns (measured).
-    """
+    """``M @ X`` (``..., r, k`` by ``..., k, F``) in blocks of :data:`BLAS_COLUMNS` columns: numpy's @
+    beat sums of broadcast products (CPU, loaded: one bus (8 x 6) @ (6 x 601) 0.016 against 0.075
+    ms, 128 buses 0.8 against 9.7 ms), but OpenBLAS threads a larger product and its threads wait on
+    the shared machine: (8 x 6) @ (6 x 2001) took 6.4 ms CPU at once, 0.06 ms in blocks (measured)."""
     if X.shape[-1] <= BLAS_COLUMNS:
         return M @ X
     return np.concatenate([M @ X[..., i:i + BLAS_COLUMNS] for i in range(0, X.shape[-1], BLAS_COLUMNS)], axis=-1)
