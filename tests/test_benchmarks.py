@@ -174,6 +174,9 @@ def test_bench_ride_times_every_call_and_agrees_with_the_time_domain():
                               "the ride NLP <= 0.2 s")
     nlp = result["ride_nlp"]
     assert nlp["status"] == "Solve_Succeeded" and nlp["iterations"] > 0 and 0 < nlp["seconds"] < 60
+    assert 0 < nlp["cpu_seconds"] < 60 and nlp["jac_g_calls"] > 0
+    scan = result["design_scan"]  # --quick: 7 x 7 x 2 x 2 designs
+    assert scan["designs"] == 196 and scan["speeds"] == 3 and scan["blocked_cpu_seconds"] > 0 and scan["ratio"] > 0
     assert [c["model"] for c in result["cases"]] == ["halfcar", "halfcar4"]
     for case in result["cases"]:
         assert set(case["median_ms"]) == {"build", "one speed", "one speed, 2001 log", "one speed + axles", "40 speeds",
