@@ -310,7 +310,9 @@ def ride(bus: Bus, route, speeds, seats, settings, *, criterion: ComfortCriterio
         "seed": road.seed, "band": list(road.band), "model": model, "bus": dataclasses.asdict(bus),
         "seats": [seat_name(s) for s in seats], "frequencies": frequencies, "units": RIDE_UNITS,
         "method": ("spectral: a_w^2 = int |Wk(n v) (H_A(n v) + H_B(n v) exp(-i 2 pi n L))|^2 Gd(n) dn, Simpson in ln n + n / "
-                   f"{GRID_KNEE:g} on {frequencies} points over the band; eVDV = 1.4 a_w T^(1/4), T = length / speed"),
+                   f"{GRID_KNEE:g} on {frequencies} points over the band; eVDV = 1.4 a_w T^(1/4), T = length / speed"
+                   + (f"; tyre footprint l = {bus.tyre_contact_length:g} m: Gd(n) sinc(n l)^2" if bus.tyre_contact_length
+                      else "")),
         "records": ensemble_records(bus, road, speeds, seats, model=model, name=name, frequencies=frequencies)
         + [rec for v in (speeds if realisations else ()) for rec in monte_carlo(
             bus, road, v, seats, range(road.seed, road.seed + realisations), model=model, options=options, name=name,

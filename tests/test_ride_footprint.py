@@ -153,6 +153,7 @@ def test_busopt_ride_takes_a_footprint_on_halfcar4_and_lowers_aw(tmp_path):
         (tmp_path / "r.toml").write_text(text.format(length))
         proc = run_busopt("ride", "r.toml", "--out", tmp_path / str(length), "--json", cwd=tmp_path)
         assert proc.returncode == 0, proc.stderr
-        records = json.loads((tmp_path / str(length) / "ride.json").read_text())["records"]
-        aw.append([r["weighted_rms"] for r in records if r["point"].startswith("seat")])
+        result = json.loads((tmp_path / str(length) / "ride.json").read_text())
+        assert ("tyre footprint l = 0.26 m: Gd(n) sinc(n l)^2" in result["method"]) == (length > 0)
+        aw.append([r["weighted_rms"] for r in result["records"] if r["point"].startswith("seat")])
     assert all(0.9 * a < b < a for a, b in zip(*aw))
