@@ -99,7 +99,7 @@ def linear_function(model_name: str) -> ca.Function:
 class LinearModel:
     """A model's linear system at rest for one bus, with the eigen-decomposition of ``A``; or for a
     batch of buses of one wheelbase (:func:`linear_models`): every array then has a leading axis
-    of the buses, and every function of this module takes it alike.
+    of the buses, which :func:`road_response` and :func:`mean_squares` carry through (not :func:`sweep`).
 
     Attributes
     ----------
