@@ -16,8 +16,9 @@ than the raw one (a slope step becomes a curvature step), and a feature of lengt
 
 A typical bus tyre (275/70R22.5 or 295/80R22.5 at its rated load) has a footprint about
 0.2-0.3 m long (Wong, ch. 1; tyre-maker data sheets); ``l = 0`` is point contact and leaves the
-road exactly as it was. Measured profiles and ISO 8608 roads have no closed-form antiderivative
-here and are refused with a footprint.
+road exactly as it was. An ISO 8608 realisation (a sum of cosines) has one too: its average is each
+line scaled by ``sinc(n l)``, the spectral ride's footprint filter, and tapered over the road's ends.
+Measured profiles have none here and are refused with a footprint.
 """
 
 from __future__ import annotations
@@ -27,11 +28,12 @@ import math
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from .bus import ParameterError
 from .road import FLAT, Route, Segment, Shape
 
-__all__ = ["ANTIDERIVATIVES", "Footprint", "averaged_shape", "footprint_segments", "footprint_route"]
+__all__ = ["ANTIDERIVATIVES", "antiderivative", "Footprint", "averaged_shape", "footprint_segments", "footprint_route"]
 
 
 def _cosine(xi, th):
@@ -68,9 +70,29 @@ def _flat(xi, th):
     return 0 * xi
 
 
-#: ``F(xi, theta) = integral of shape.height over [0, xi]`` by shape key (busopt.road's shapes).
+def _random_lines(xi, th):
+    """Integral of an ISO 8608 realisation, ``sum A (cos(k xi + phi) - cos phi)`` with
+    ``th = [A; k; phi]`` (busopt.roughness): ``sum A ((sin(k xi + phi) - sin phi) / k - xi cos phi)``."""
+    symbolic = isinstance(xi, (ca.SX, ca.MX)) or isinstance(th, (ca.SX, ca.MX)) or any(
+        isinstance(v, (ca.SX, ca.MX)) for v in th)
+    if not symbolic:  # numbers (the pieces' areas): numpy, exact to rounding
+        amp, k, phi = np.asarray(th, dtype=float).reshape(3, -1)
+        return float(amp @ ((np.sin(k * xi + phi) - np.sin(phi)) / k - xi * np.cos(phi)))
+    th = th if isinstance(th, (ca.SX, ca.MX)) else ca.vertcat(*th)
+    n = th.numel() // 3
+    amp, k, phi = th[:n], th[n:2 * n], th[2 * n:]
+    return ca.dot(amp, (ca.sin(k * xi + phi) - ca.sin(phi)) / k - xi * ca.cos(phi))
+
+
+#: ``F(xi, theta) = integral of shape.height over [0, xi]`` by shape key (busopt.road's shapes);
+#: an ISO 8608 realisation's key carries its number of lines (:func:`antiderivative`).
 ANTIDERIVATIVES = {"flat": _flat, "cosine": _cosine, "raised-cosine": _raised_cosine, "arc": _arc,
                    "parabola": _parabola, "linear": _linear}
+
+
+def antiderivative(key: str):
+    """``F(xi, theta)`` of the shape called ``key``, or None when it has no closed form."""
+    return _random_lines if key.startswith("iso8608-") else ANTIDERIVATIVES.get(key)
 
 
 @functools.lru_cache(maxsize=None)
@@ -83,7 +105,7 @@ def averaged_shape(upper: Shape, lower: Shape) -> Shape:
     segment's own coordinate, ``C`` [m^2] is the area of the whole segments between the edges.
     Cached, so that pieces of the same shapes share one compiled integrator.
     """
-    up, lo = ANTIDERIVATIVES[upper.key], ANTIDERIVATIVES[lower.key]
+    up, lo = antiderivative(upper.key), antiderivative(lower.key)
     nu, nl = upper.n_params, lower.n_params
 
     def height(xi, th):
@@ -116,7 +138,7 @@ def footprint_segments(numeric: list, values: list, contact_length: float) -> li
     for a, b in zip(numeric, numeric[1:]):
         if abs(a.end - b.start) > 1e-9:
             raise RuntimeError("a road feature's segments are not contiguous (a busopt bug)")
-    area = [_number(ANTIDERIVATIVES[s.shape.key](s.length, s.theta)) for s in values]
+    area = [_number(antiderivative(s.shape.key)(s.length, s.theta)) for s in values]
     before = [sum(area[:k]) for k in range(len(values) + 1)]  # area left of segment k (k = n: all)
     edges = [(numeric[0].start, values[0].start)] + [(n.end, v.start + v.length) for n, v in zip(numeric, values)]
     cuts = sorted(((e + side, ev + side) for e, ev in edges for side in (-half, half)), key=lambda c: c[0])
@@ -172,11 +194,11 @@ def check_footprint(route: Route, contact_length: float) -> None:
     antiderivative, or two features closer than the footprint."""
     for (position, feature), name in zip(route.features, route.names):
         for seg in feature.segments(position):
-            if seg.shape.key not in ANTIDERIVATIVES:
+            if antiderivative(seg.shape.key) is None:
                 raise ParameterError(
                     f"bus.tyre_contact_length = {contact_length:g} m needs a closed-form road; road feature {name!r} "
                     f"({type(feature).__name__}) is not one (allowed: cosine-section, bump, hump, table, "
-                    "parabolic-hump), or set it to 0")
+                    "parabolic-hump, iso8608), or set it to 0")
     for k, ((p0, f0), (p1, _)) in enumerate(zip(route.features, route.features[1:]), start=1):
         gap = p1 - (p0 + f0.length)
         if gap < contact_length - 1e-12:

@@ -30,6 +30,7 @@ from busopt.bus import Bus, ParameterError
 from busopt.footprint import footprint_route
 from busopt.models import parameter_vector
 from busopt.road import Bump, CosineSection, Hump, ParabolicHump, Profile, Route, Table
+from busopt.roughness import Iso8608Road
 from busopt.simulate import SolverOptions, simulate
 from busopt_exe import run_busopt
 from exact import exact_halfcar4
@@ -44,6 +45,9 @@ FEATURES = {
     "bump": Bump(0.05, 0.15),  # shorter than the footprint
     "cosine": CosineSection(0.02, 2.0, 2),
     "parabolic": ParabolicHump(0.08, 3.66),
+    # a sum of cosines (up to 2.83 cycles/m, shorter waves than the footprint): sinc(n l) per line,
+    # tapered over the road's ends
+    "iso8608": Iso8608Road(length=12.0, road_class="C", seed=3),
 }
 
 

@@ -29,6 +29,11 @@ BUS = Bus.city_bus_12m()
 NODES, GL_WEIGHTS = np.polynomial.legendre.leggauss(40)  # exact on the patch: <= 2.83 cycles over 1 m
 
 
+def _flat(value) -> np.ndarray:
+    """A CasADi DM as a flat numpy array (numpy functions on DMs are deprecated in CasADi 3.8)."""
+    return np.asarray(value, dtype=float).ravel()
+
+
 def averaged(road: Iso8608Road, x, length: float) -> np.ndarray:
     """(1/l) int y over [x - l/2, x + l/2] by 40-point Gauss-Legendre on the raw profile (periodic)."""
     s = np.mod(x[:, None] + 0.5 * length * NODES[None, :], road.length)
@@ -135,12 +140,12 @@ def test_the_nlps_comfort_function_with_a_footprint_is_numpys_value():
     aw, rms, _, deflection, tyre = fn(pack(get_model("halfcar4"), bus), v, w, gd, 2.0)
     grid = FrequencyGrid.over(DEFAULT_BAND, 301)
     ms = mean_squares(linear_model(bus, "halfcar4"), grid, gd * (grid.n / 0.1) ** -2.0, v, w)
-    np.testing.assert_allclose(np.ravel(aw) ** 2, ms["aw2"], rtol=1e-10)
-    np.testing.assert_allclose(np.ravel(rms) ** 2, ms["a2"], rtol=1e-10)
-    np.testing.assert_allclose(np.ravel(deflection) ** 2, ms["deflection2"], rtol=1e-10)
-    np.testing.assert_allclose(np.ravel(tyre) ** 2, ms["tyre_load2"], rtol=1e-10)
+    np.testing.assert_allclose(_flat(aw) ** 2, ms["aw2"], rtol=1e-10)
+    np.testing.assert_allclose(_flat(rms) ** 2, ms["a2"], rtol=1e-10)
+    np.testing.assert_allclose(_flat(deflection) ** 2, ms["deflection2"], rtol=1e-10)
+    np.testing.assert_allclose(_flat(tyre) ** 2, ms["tyre_load2"], rtol=1e-10)
     point = comfort_function("halfcar4", 3, DEFAULT_BAND, 301)(pack(get_model("halfcar4"), bus), v, w, gd, 2.0)
-    assert np.all(np.ravel(aw) < np.ravel(point[0]))
+    assert np.all(_flat(aw) < _flat(point[0]))
 
 
 def test_busopt_ride_takes_a_footprint_on_halfcar4_and_lowers_aw(tmp_path):
