@@ -443,7 +443,8 @@ def test_eq16_does_not_solve_eq11(fast_study):
 @pytest.mark.parametrize("v", [4.0, 8.0])
 def test_consistent_eq11_against_its_hand_solution(v):
     # Independent of the study: in condition I (rear wheel flat) the consistent forcing is c^2/(b^2 + c^2)
-    # = 1/5 of the printed one, so every condition I peak is exactly 5x smaller; in condition II the
+    # = 1/5 of the printed one, so every condition I net displacement and net acceleration, and the rear's
+    # absolute acceleration (its wheel on the flat road), is exactly 5x smaller; in condition II the
     # rear wheel adds the same road delayed by L/v, so delta_A = a A (cos Wt - cos wt) + b' A (cos W(t - t0)
     # - cos w(t - t0)), a = c^2/(b^2 + c^2), b' = bc/(b^2 + c^2), A = h W^2/(w^2 - W^2).
     from busopt.models import MODELS
@@ -456,8 +457,10 @@ def test_consistent_eq11_against_its_hand_solution(v):
     printed = simulated_peaks(simulate_model("paper", bus, road, v, options=options), road)
     consistent = simulated_peaks(simulate_model("paper_consistent", bus, road, v, options=options), road)
     assert "paper_consistent" not in MODELS  # registered only while it runs: busopt's model list is unchanged
-    for q in ("net_front_cm", "net_rear_cm", "absacc_front", "absacc_rear"):
+    for q in ("net_front_cm", "net_rear_cm", "netacc_front", "netacc_rear", "absacc_rear"):
         assert printed["I"][q] / consistent["I"][q] == pytest.approx(5.0, rel=1e-6), q
+    # The front's absolute acceleration adds the road's own: not 5x.
+    assert printed["I"]["absacc_front"] / consistent["I"]["absacc_front"] < 4.0
     w, Om = paper_omega(road.k, BUS.mass, 6.0, 3.0), 2 * PI * v / road.s
     A, t0 = H * Om**2 / (w**2 - Om**2), BUS.wheelbase / v
     t = np.linspace(t0, road.section_length / v, 200001)
@@ -510,7 +513,7 @@ def test_elasticities_are_backed(fast_study):
     for cid, k in el["keys"].items():
         for p, span in el["spans"].items():
             ch = k[p]["change_to_threshold"]
-            if ch is not None:
+            if ch is not None and 1 + ch > 1e-3:  # (a change of -100 % is out of reach: p^e with p -> 0)
                 # First order: the key number moves to its threshold under that change of the parameter.
                 assert k["value"] * (1 + ch) ** k[p]["elasticity"] == pytest.approx(k["threshold"], rel=1e-9), (cid, p)
             assert k[p]["within_span"] == bool(span and ch is not None and span[0] <= ch <= span[1])
@@ -526,7 +529,8 @@ def test_consistent_model_beside_the_printed_one(fast_study):
     for d in a["consistent"]["sets"].values():
         for r in d["rows"]:
             if r["condition"] == "I":
-                assert all(x == pytest.approx(ratio_I, rel=1e-4) for x in r["ratio"].values())
+                for q in ("net_front_cm", "net_rear_cm", "absacc_rear"):  # the front's |a| adds the road's own
+                    assert r["ratio"][q] == pytest.approx(ratio_I, rel=1e-4), q
     # The change table is read off the case table: printed and consistent Eq. 11 on the same road.
     claims = {c["id"]: {r["case"]: r["outcome"] for r in c["cases"]} for c in a["claims"]["claims"]}
     assert a["consistent"]["changes"]

@@ -330,8 +330,10 @@ def _section_consistent(doc: Document, tables: dict) -> None:
         "over the sweep can still move: " + "; ".join(
             f"{d['sweep']['paper']['argmax_II_net']:g} m/s printed, {d['sweep']['paper_consistent']['argmax_II_net']:g} m/s "
             f"consistent on the {n} set" for n, d in c["sets"].items())
-        + ". The amplitudes differ: in condition I every peak of the printed model is exactly the derived factor too "
-        "large, in conditions II and III by a factor that changes with speed. What changes for the conclusions is read "
+        + ". The amplitudes differ: in condition I every net displacement and net acceleration of the printed model, "
+        "and the rear's absolute acceleration (its wheel still on the flat road), is exactly the derived factor too "
+        "large (the front's absolute acceleration adds the road's own and differs less); in conditions II and III the "
+        "factor changes with speed. What changes for the conclusions is read "
         "off the case table in the last table below: the rear/front net displacement ratio stays b/c (Eq. 13), the "
         "ranking of the groups and the largest of the paper's four speeds can move. Outcomes that change: "
         + ("; ".join(f"{CLAIM_TITLES[r['claim']]} on road {r['road']} ({r['printed']} printed, {r['consistent']} consistent)"

@@ -145,7 +145,8 @@ def map_section(bus: Bus, sets: dict, fits: dict, settings: StudySettings, progr
 def plausible_span(s, rms, limit: float) -> list[float] | None:
     """The wavelengths [m] around the best one whose RMS is within ``limit``: the RMS profile
     interpolated linearly in ln s between the map's points (None if no point is within it)."""
-    s, rms = np.log(np.asarray(s, float)), np.asarray(rms, float)
+    s_m, rms = np.asarray(s, float), np.asarray(rms, float)
+    s = np.log(s_m)
     i = int(np.argmin(rms))
     if rms[i] > limit:
         return None
@@ -156,7 +157,7 @@ def plausible_span(s, rms, limit: float) -> list[float] | None:
             j += step
         k = j + step
         if not 0 <= k < len(s):
-            ends.append(float(np.exp(s[j])))  # the map's edge: the span may go on beyond it
+            ends.append(float(s_m[j]))  # the map's edge: the span may go on beyond it
             continue
         f = (limit - rms[j]) / (rms[k] - rms[j])
         ends.append(float(np.exp(s[j] + f * (s[k] - s[j]))))
