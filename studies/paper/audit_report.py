@@ -22,6 +22,7 @@ CLAIM_TITLES = {
 CLAIM_FIGURES = {"c1": ("map_c1", "conclusions"), "c2": ("map_c2", "envelope"), "c2_similar": ("map_c2", "envelope"),
                  "resonance": ("map_resonance", "resonance"), "c3": ("map_c3", "groups_fit"),
                  "c3_low": ("map_c3", "groups_fit"), "takeoff": ("axle_loads",)}
+SET_NAMES = {"nominal": "nominal set (what-if)", "fit": "fitted set"}
 PARAMETER_NAMES = {"s": "s", "zeta": "ζ", "pitch_inertia": "pitch inertia"}
 
 
@@ -273,10 +274,11 @@ def _section_cases(doc: Document, tables: dict) -> None:
     for c in a["claims"]["claims"]:
         for r in c["cases"]:
             by_case.setdefault(r["case"], {"plausible": r["plausible"]})[c["id"]] = r["outcome"]
-    rows = [[k, "yes" if d["plausible"] else "no"] + [d.get(i, "–") for i in ids] for k, d in by_case.items()]
+    rows = [[k, "yes" if d["plausible"] else "no"] + [d.get(i, "–") for i in ids] for k, d in by_case.items()
+            if not k.startswith("map |")]  # the map's cells: its figures below and tables.json audit.map
     doc.table(["case", "plausible"] + [CLAIM_TITLES[i].split(":")[0] + (" (" + i + ")") for i in ids], rows,
-              "Outcome of every claim in every case (– = the case cannot judge it; undamped raw peaks do not judge "
-              "Conclusion 2)")
+              "Outcome of every claim in every case but the verdict map's cells (– = the case cannot judge it; "
+              "undamped raw peaks do not judge Conclusion 2)")
 
 
 def _section_profile(doc: Document, tables: dict) -> None:
@@ -325,11 +327,11 @@ def _section_consistent(doc: Document, tables: dict) -> None:
         "busopt's `paper` model with the forcing −m c (c ÿ_A + b ÿ_B)/(b + c) in place of the printed −m (b² + c²)/(b + c) ÿ_A "
         "(study model `paper_consistent`: the printed model's equations plus the forcing difference, one copy of the "
         "physics). Same ω, hence the same implied resonance speed ω s/(2π): "
-        + "; ".join(f"{_f(d['omega'], 3)} rad/s on the {n} set" for n, d in c["sets"].items())
+        + "; ".join(f"{_f(d['omega'], 3)} rad/s on the {SET_NAMES[n]}" for n, d in c["sets"].items())
         + ". On a section of a few waves condition II is a transient, so the speed of its largest net displacement "
         "over the sweep can still move: " + "; ".join(
             f"{d['sweep']['paper']['argmax_II_net']:g} m/s printed, {d['sweep']['paper_consistent']['argmax_II_net']:g} m/s "
-            f"consistent on the {n} set" for n, d in c["sets"].items())
+            f"consistent on the {SET_NAMES[n]}" for n, d in c["sets"].items())
         + ". The amplitudes differ: in condition I every net displacement and net acceleration of the printed model, "
         "and the rear's absolute acceleration (its wheel still on the flat road), is exactly the derived factor too "
         "large (the front's absolute acceleration adds the road's own and differs less); in conditions II and III the "
@@ -344,11 +346,12 @@ def _section_consistent(doc: Document, tables: dict) -> None:
                                                    for q in ("net_front_cm", "net_rear_cm", "absacc_front", "absacc_rear")]
                 for r in d["rows"]]
         doc.table(["v [m/s]", "condition", "δ_A [cm]", "δ_B [cm]", "|a| front [m/s²]", "|a| rear [m/s²]"], rows,
-                  f"printed / consistent (ratio), {name} set (audit.consistent)")
+                  f"printed / consistent (ratio), {SET_NAMES[name]} (audit.consistent)")
     rows = [[CLAIM_TITLES[r["claim"]], r["road"], r["printed"], r["consistent"] or "–", "yes" if r["changed"] else "no"]
             for r in c["changes"]]
     doc.table(["claim", "road", "printed Eq. 11", "consistent Eq. 11", "changed"], rows,
-              "Which outcomes change with the consistent forcing (from the case table)")
+              "Which outcomes change with the consistent forcing (from the case table; Conclusion 2 is not judged on "
+              "undamped raw peaks)")
 
 
 def _section_map(doc: Document, tables: dict) -> None:

@@ -71,7 +71,7 @@ def _panel(ax, vmap: dict, cid: str, s_fit: float) -> None:
 def fig_verdict_map(tables: dict, claim_ids: tuple, path: Path, dpi: int) -> Path:
     """One verdict map figure: a panel per claim of a conclusion."""
     vmap = tables["audit"]["map"]
-    fig = Figure(figsize=(6.5 * len(claim_ids) + 1.5, 0.45 * len(vmap["rows"]) + 2.6))
+    fig = Figure(figsize=(7.5 * len(claim_ids) + 1.0, 0.45 * len(vmap["rows"]) + 2.4))
     axes = fig.subplots(1, len(claim_ids), squeeze=False)[0]
     for ax, cid in zip(axes, claim_ids):
         _panel(ax, vmap, cid, tables["sets"]["fit"]["s"])
@@ -80,7 +80,9 @@ def fig_verdict_map(tables: dict, claim_ids: tuple, path: Path, dpi: int) -> Pat
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize="small", frameon=False)
     fig.suptitle("Verdict map: damped halfcar over the paper's unknowns (rows) and the wavelength (columns)",
                  fontsize="medium")
-    fig.subplots_adjust(left=0.17 if len(claim_ids) == 1 else 0.1, right=0.98, bottom=0.3, top=0.85, wspace=0.45)
+    # Fixed margins wide enough for the longest row label ("front wheel 1/3 from the CG") left of each panel.
+    width = fig.get_figwidth()
+    fig.subplots_adjust(left=2.0 / width, right=0.98, bottom=0.24, top=0.86, wspace=2.7 / (width / len(claim_ids)))
     return save_figure(fig, path, dpi)
 
 
