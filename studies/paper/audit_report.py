@@ -253,12 +253,14 @@ def _section_derivation(doc: Document, tables: dict) -> None:
         "The printed Eq. 11 is the same equation with the forcing −m (b² + c²)/(b + c) ÿ_A (it drops the road's "
         "acceleration from ü_G). The natural frequency ω, hence every resonance speed, is the same; the forcing is not. "
         f"In condition I (ÿ_B = 0) the printed forcing is (b² + c²)/c² = {_f(d['ratio_condition_I'])} times the consistent "
-        "one, so every condition I amplitude of Eq. 11 is that factor too large; in condition II the ratio is "
-        "(b² + c²)/(c |c + b e^(−iκL)|), independent of speed: "
-        + "; ".join(f"{_f(x['ratio_condition_II'])} on the {n} set (κL = {_f(x['kappa_L'], 3)} rad)" for n, x in d["sets"].items())
-        + ". Calling busopt's `paper` model \"the paper's own ODE solved properly\" means the printed Eq. 11 solved "
-        "properly; the conclusions that rest on ratios and frequencies (rear/front = b/c in this model, the resonance "
-        "speeds, the shape of the envelope in condition I) do not change, the amplitudes do."
+        "one, so every condition I net displacement and net acceleration of Eq. 11 is that factor too large; in the "
+        "steady state of condition II the ratio is (b² + c²)/(c |c + b e^(−iκL)|), independent of speed: "
+        + "; ".join(f"{_f(x['ratio_condition_II'])} on the {SET_NAMES[n]} (κL = {_f(x['kappa_L'], 3)} rad)"
+                    for n, x in d["sets"].items())
+        + ". busopt's `paper` model is the printed Eq. 11 solved properly, not the paper's physics solved properly; the "
+        "next section simulates the consistent one beside it and reads off which outcomes change: ω and the "
+        "rear/front net displacement ratio b/c do not, the amplitudes do, and with them the ranking of speeds and groups "
+        "can."
     )
 
 
