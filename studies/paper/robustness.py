@@ -239,7 +239,7 @@ def elasticity_section(bus: Bus, sets: dict, settings: StudySettings, vmap: dict
     keys = {}
     ratios = [_ratio(med[v]["rear"], med[v]["front"]) for v in speeds]
     i = int(np.argmin([abs(math.log(r)) for r, _ in ratios]))
-    keys["c1"] = {"what": f"rear/front peak at {float(speeds[i]):g} m/s (nearest 1 of the four speeds)",
+    keys["c1"] = {"what": f"rear/front peak at {float(speeds[i]):g} m/s (of the four speeds, the one nearest 1)",
                   **_margin(ratios[i][0], 1.0, ratios[i][1])}
     steps = [_ratio(med[b]["worst"], med[a]["worst"]) for a, b in zip(speeds, speeds[1:])]
     j = int(np.argmin([r for r, _ in steps]))
