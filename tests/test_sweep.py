@@ -105,6 +105,31 @@ def test_samples_random_sobol_and_csv(tmp_path):
     assert sweep_rows(csv, ())[1].tolist() == [[1.5e5, 6.0], [1.2e5, 7.5]]
 
 
+def test_rows_are_made_a_block_at_a_time_equal_to_the_whole(tmp_path):
+    """SpecRows blocks at any offset against the rows written out whole: the grid by
+    itertools.product, random by default_rng(seed).random((n, D)), Sobol by SALib's sequence."""
+    import hashlib
+
+    from SALib.sample import sobol_sequence
+
+    from busopt.sweep.spec import SpecRows
+
+    grid = SpecRows(SweepSpec.from_table({"grid": {"k_front": [1e5, 2e5, 3e5], "mass": [1e4, 1.2e4]}}), (4.0, 7.0))
+    whole = np.array([(a, b, v) for a, b in itertools.product([1e5, 2e5, 3e5], [1e4, 1.2e4]) for v in (4.0, 7.0)])
+    ranges = {"k_front": [1e5, 2e5], "mass": [1e4, 2e4]}
+    sobol = SpecRows(SweepSpec.from_table({"samples": {"method": "sobol", "n": 300, "ranges": ranges}}), (5.0,))
+    random = SpecRows(SweepSpec.from_table({"samples": {"method": "random", "n": 300, "seed": 7, "ranges": ranges}}), (5.0,))
+    low, span = np.array([1e5, 1e4]), np.array([1e5, 1e4])
+    cases = [(grid, whole),
+             (sobol, np.column_stack([low + sobol_sequence.sample(300, 2) * span, np.full(300, 5.0)])),
+             (random, np.column_stack([low + np.random.default_rng(7).random((300, 2)) * span, np.full(300, 5.0)]))]
+    for rows, want in cases:
+        assert rows.count == want.shape[0]
+        for first, stop in ((0, rows.count), (1, 5), (7, 8), (rows.count - 3, rows.count), (5, 5)):
+            assert np.array_equal(rows.block(first, stop), want[first:stop].reshape(-1, 3))
+        assert rows.sha256() == hashlib.sha256(want.tobytes()).hexdigest()
+
+
 @pytest.mark.parametrize("table, message", [
     ({"grid": {"k_frnt": [1e5]}}, "sweep.grid.k_frnt is not a sweep parameter; allowed: speed,"),
     ({"grid": {"k_front": []}}, "sweep.grid.k_front must be a non-empty list"),
@@ -168,9 +193,10 @@ def test_resume_skips_stored_chunks_and_a_left_over_temporary(tmp_path):
     cfg = _config(tmp_path, GRID)
     _run(cfg, tmp_path / "full")
     partial = tmp_path / "partial"
-    problem, X, chunk = problem_of(load_config(cfg))
-    config = sweep_config(problem, problem.parameters, X, chunk)
+    problem, rows, chunk = problem_of(load_config(cfg))
+    config = sweep_config(problem, problem.parameters, rows, chunk)
     store = Store(partial, config)
+    X = rows.block(0, rows.count)
     with open_engine() as engine:
         store.begin()
         for first, result in engine.map(problem, [(0, X[:10]), (20, X[20:30])]):
@@ -415,3 +441,23 @@ def test_bench_sweep_quick_runs_and_reports_its_ratios():
     ratios = report["ratios"]
     assert ratios["speedup_2_over_1"] == pytest.approx(cases["cluster-2"]["crossings_per_s"] / cases["cluster-1"]["crossings_per_s"])
     assert ratios["overhead_1_vs_in_process"] == pytest.approx(cases["cluster-1"]["seconds"] / cases["in-process"]["seconds"] - 1)
+
+
+def test_progress_is_a_live_bar_on_a_terminal_and_lines_elsewhere():
+    import io
+
+    from busopt.sweep.run import Progress
+
+    stream = io.StringIO()
+    bar = Progress(100, 36, 1, 2, live=True, stream=stream)
+    bar.update(32, 1)
+    bar.update(32, 0)
+    bar.close()
+    text = stream.getvalue()
+    assert "100/100" in text and "1 failed" in text and "row/s" in text and "\r" in text  # redrawn in place
+    lines = []
+    log = Progress(100, 36, 2, 2, lines=lines.append)
+    log.update(32, 1)
+    log.update(32, 0)
+    assert lines[0] == "sweep: 36 of 100 rows already stored, 64 to go" and len(lines) == 3
+    assert lines[-1].startswith("sweep: 100/100 rows stored (1 failed), ") and lines[-1].endswith("ETA 0 s")

@@ -12,7 +12,8 @@ from .. import interrupt
 from ..bus import ParameterError
 from ..outputs import default_output_path
 from ..sensitivity.samples import default_criteria
-from ..sweep import Store, SweepProblem, load as load_store, open_engine, run_sweep, sweep_config, sweep_rows
+from ..sweep import Store, SweepProblem, load as load_store, open_engine, run_sweep, sweep_config
+from ..sweep.spec import SpecRows
 from .common import load, progress
 
 __all__ = ["main", "problem_of", "FIGURE_MAX_ROWS"]
@@ -23,15 +24,24 @@ FIGURE_MAX_ROWS = 1_000_000
 
 
 def problem_of(cfg):
-    """The config's sweep: ``(SweepProblem, rows (N, D), chunk)``; one-line ParameterError without ``[sweep]``."""
+    """The config's sweep: ``(SweepProblem, rows, chunk)``, the rows a :class:`busopt.sweep.spec.SpecRows`
+    (made a chunk at a time); one-line ParameterError without ``[sweep]``."""
     spec = cfg.sweep
     if spec is None:
         raise ParameterError("busopt sweep needs a [sweep] section with [sweep.grid] or [sweep.samples] (README, Sweeps)")
-    columns, X = sweep_rows(spec, cfg.speeds)
+    rows = SpecRows(spec, cfg.speeds)
+    columns = rows.names
     metric = cfg.criterion.metric if cfg.criterion.metric in ("peak", "weighted_rms", "vdv") else "peak"
     criteria = spec.outputs or default_criteria(cfg.seat_positions, metric)
     problem = SweepProblem(cfg.bus, tuple(cfg.routes), columns, tuple(criteria), cfg.model, cfg.tail, cfg.options)
-    return problem, X, spec.chunk
+    return problem, rows, spec.chunk
+
+
+def _dashboard(engine) -> str:
+    """Where a cluster's Dask dashboard is (it needs bokeh); nothing in process."""
+    if engine.name == "in-process":
+        return ""
+    return f", dashboard {engine.dashboard}" if engine.dashboard else ", no dashboard (pip install bokeh)"
 
 
 def _write_figure(out: Path, config: dict) -> str | None:
@@ -52,16 +62,15 @@ def main(args) -> int:
     """Exit status 0 (failed rows are stored as such, not an error); 130/143 when stopped, with the
     chunks stored so far kept for ``--resume``."""
     cfg = load(args)
-    problem, X, chunk = problem_of(cfg)
-    config = sweep_config(problem, problem.parameters, X, chunk)  # builds the functions: checks every name
+    problem, rows, chunk = problem_of(cfg)
+    config = sweep_config(problem, problem.parameters, rows, chunk)  # builds the functions: checks every name
     out = Path(args.out or default_output_path("sweep"))
     store = Store(out, config, resume=args.resume)
     try:
         with open_engine(args.workers, args.scheduler, args.connect_timeout) as engine:
-            where = f", dashboard {engine.dashboard}" if engine.dashboard else ""
-            progress(f"sweep: {X.shape[0]} rows x {len(problem.routes)} roads in chunks of {chunk} "
-                     f"on {engine.name}{where}")
-            summary = run_sweep(problem, X, store, engine, chunk=chunk, progress=progress)
+            progress(f"sweep: {rows.count} rows x {len(problem.routes)} roads in chunks of {chunk} "
+                     f"on {engine.name}{_dashboard(engine)}")
+            summary = run_sweep(problem, rows, store, engine, chunk=chunk, progress=progress, live=sys.stderr.isatty())
     except KeyboardInterrupt:
         if not (out / "manifest.json").is_file():
             raise

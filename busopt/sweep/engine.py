@@ -32,6 +32,7 @@ import numpy as np
 
 from .. import interrupt
 from ..bus import Bus, ParameterError
+from ..models.common import unpack
 from ..phases import SolverOptions
 from ..sensitivity.samples import CrossingSampler
 
@@ -55,6 +56,11 @@ WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": N
                  "distributed.worker.profile.enabled": False}
 #: The environment variable above, which a worker of an existing cluster may still have.
 TRIM_VARIABLE = "MALLOC_TRIM_THRESHOLD_"
+#: [Hz] A row whose upper body frequency is above this is evaluated alone, not stacked: a bus
+#: body's modes are 1-2 Hz (wheel hop 10-15 Hz), so such a row is a non-physical extreme (mass
+#: 1e-300 kg: 1e152 Hz) on which CVODES fails, and in a stack it failed only after 46 s of
+#: retries (alone in ~0.1 s), holding up the whole chunk.
+MAX_FREQUENCY = 1000.0
 #: What a row may raise and be stored as failed: CVODES failures (RuntimeError), and float domain
 #: errors of extreme but allowed values (a ValueError or ArithmeticError of numpy or math).
 #: Anything else is a bug and stops the sweep.
@@ -140,23 +146,38 @@ class ChunkResult:
 
 
 def evaluate_chunk(problem: SweepProblem, X: np.ndarray) -> ChunkResult:
-    """The outputs of the rows ``X (n, D)``; a row CVODES fails on is recorded, not raised."""
+    """The outputs of the rows ``X (n, D)``; a row CVODES fails on is recorded, not raised.
+
+    The ordinary rows are evaluated together (stacked); a row whose body frequency is beyond
+    :data:`MAX_FREQUENCY` [Hz], and every row of a batch that failed, alone.
+    """
     started, cpu = time.perf_counter(), time.process_time()
     s = sampler(problem)
+    values, errors = np.full((X.shape[0], len(s.outputs)), np.nan), [""] * X.shape[0]
+    ordinary = np.flatnonzero(~_extreme(s, X))
     try:
-        values, errors = s.evaluate(X), ("",) * X.shape[0]
+        values[ordinary] = s.evaluate(X[ordinary])
+        alone = np.setdiff1d(np.arange(X.shape[0]), ordinary)
     except ROW_ERRORS:
         interrupt.check()
-        values, errors = np.full((X.shape[0], len(s.outputs)), np.nan), [""] * X.shape[0]
-        for i in range(X.shape[0]):
-            try:
-                values[i] = s.evaluate(X[i : i + 1])[0]
-            except ROW_ERRORS as err:
-                interrupt.check()
-                text = str(err).splitlines()[-1] if str(err) else ""
-                errors[i] = text if isinstance(err, RuntimeError) else f"{type(err).__name__}: {text}"
-        errors = tuple(errors)
-    return ChunkResult(values, errors, time.perf_counter() - started, time.process_time() - cpu)
+        alone = np.arange(X.shape[0])
+    for i in alone:
+        try:
+            values[i] = s.evaluate(X[i : i + 1])[0]
+        except ROW_ERRORS as err:
+            interrupt.check()
+            text = str(err).splitlines()[-1] if str(err) else ""
+            errors[i] = text if isinstance(err, RuntimeError) else f"{type(err).__name__}: {text}"
+    return ChunkResult(values, tuple(errors), time.perf_counter() - started, time.process_time() - cpu)
+
+
+def _extreme(s: CrossingSampler, X: np.ndarray) -> np.ndarray:
+    """Rows whose upper body frequency exceeds :data:`MAX_FREQUENCY` (or is not a number)."""
+    if X.shape[0] == 0:
+        return np.zeros(0, dtype=bool)
+    B, _ = s.columns(X)
+    upper = np.array([s.module.natural_frequencies(unpack(s.module, column))[-1] for column in B.T])
+    return ~(upper <= MAX_FREQUENCY)
 
 
 def run_task(payload: bytes, X: np.ndarray) -> ChunkResult:

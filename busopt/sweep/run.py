@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-import hashlib
+import sys
 import time
 from dataclasses import dataclass
 
-import numpy as np
-
 from .engine import SweepProblem, sampler
+from .spec import ArrayRows, Rows
 from .store import Store, chunk_name
 
-__all__ = ["SweepSummary", "sweep_config", "run_sweep"]
+__all__ = ["SweepSummary", "sweep_config", "run_sweep", "Progress", "as_rows"]
 
 #: Seconds between two progress lines (the first chunk and the last are always told).
 PROGRESS_EVERY = 1.0
@@ -53,51 +52,90 @@ class SweepSummary:
                 "units": {"seconds": "s", "crossings_per_second": "1/s", "task_seconds": "s", "task_cpu_seconds": "s"}}
 
 
-def sweep_config(problem: SweepProblem, columns: tuple, X: np.ndarray, chunk: int) -> dict:
-    """The manifest's config: the problem, the columns and outputs, the rows' count and SHA-256, the chunk."""
+def as_rows(columns, rows) -> Rows:
+    """``rows`` as a :class:`~busopt.sweep.spec.Rows` (an array ``(N, D)`` is wrapped)."""
+    return rows if isinstance(rows, Rows) else ArrayRows(columns, rows)
+
+
+def sweep_config(problem: SweepProblem, columns: tuple, rows, chunk: int) -> dict:
+    """The manifest's config: the problem, the columns and outputs, the rows' count and SHA-256
+    (computed a block at a time), the chunk."""
+    rows = as_rows(columns, rows)
     return {**problem.describe(), "columns": list(columns), "outputs": list(sampler(problem).outputs),
-            "rows": int(X.shape[0]), "chunk": int(chunk),
-            "rows_sha256": hashlib.sha256(np.ascontiguousarray(X, dtype=np.float64).tobytes()).hexdigest()}
+            "rows": int(rows.count), "chunk": int(chunk), "rows_sha256": rows.sha256()}
 
 
-def _tasks(store: Store, X: np.ndarray, chunk: int) -> tuple[list, dict, int]:
-    """The chunks not stored yet ``(first_row, rows)``, their names, and the rows already stored."""
-    stored, todo, names, skipped = store.stored(), [], {}, 0
-    for first in range(0, X.shape[0], chunk):
-        rows = X[first : first + chunk]
-        name = chunk_name(store.digest, first, rows)
-        if name in stored:
-            skipped += rows.shape[0]
+def _todo(store: Store, rows: Rows, chunk: int) -> tuple[list, int]:
+    """The first row of every chunk not stored yet, and the rows already stored (one pass over
+    the rows: only the chunks' names and numbers are kept)."""
+    stored, todo, skipped = store.stored(), [], 0
+    for first, block in rows.blocks(chunk):
+        if chunk_name(store.digest, first, block) in stored:
+            skipped += block.shape[0]
         else:
-            todo.append((first, rows))
-            names[first] = name
-    return todo, names, skipped
+            todo.append(first)
+    return todo, skipped
 
 
-def run_sweep(problem: SweepProblem, X: np.ndarray, store: Store, engine, *, chunk: int, progress=None) -> SweepSummary:
-    """Evaluate every row of ``X (N, D)`` not yet in ``store`` on ``engine``, storing each chunk as it
-    ends; ``progress(str)`` is told rows done, failures, rate and ETA (every :data:`PROGRESS_EVERY` s)."""
-    progress = progress or (lambda message: None)
+class Progress:
+    """Rows stored, failures, rate and ETA on stderr: a live bar (tqdm) on a terminal, else a line
+    every :data:`PROGRESS_EVERY` s through ``lines`` (logs stay readable; the first and last chunk
+    are always told)."""
+
+    def __init__(self, total: int, skipped: int, roads: int, chunks: int, lines=None, live: bool = False,
+                 stream=None):
+        self.total, self.skipped, self.roads, self.chunks = total, skipped, roads, chunks
+        self.lines, self.done, self.failed, self.count = lines or (lambda message: None), 0, 0, 0
+        self.started, self.told, self.bar = time.perf_counter(), 0.0, None
+        if live:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, initial=skipped, unit="row", file=stream or sys.stderr, dynamic_ncols=True,
+                            desc="sweep", smoothing=0.1)
+        if skipped:
+            self.lines(f"sweep: {skipped} of {total} rows already stored, {total - skipped} to go")
+
+    def update(self, rows: int, failed: int) -> None:
+        self.done, self.failed, self.count = self.done + rows, self.failed + failed, self.count + 1
+        now = time.perf_counter() - self.started
+        if self.bar is not None:
+            self.bar.set_postfix_str(f"{self.failed} failed", refresh=False)
+            self.bar.update(rows)
+        elif self.count == 1 or self.count == self.chunks or now - self.told >= PROGRESS_EVERY:
+            self.told, rate = now, self.done / max(now, 1e-9)
+            eta = (self.total - self.skipped - self.done) / max(rate, 1e-9)
+            self.lines(f"sweep: {self.skipped + self.done}/{self.total} rows stored ({self.failed} failed), "
+                       f"{rate * self.roads:.0f} crossings/s, ETA {eta:.0f} s")
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run_sweep(problem: SweepProblem, rows, store: Store, engine, *, chunk: int, progress=None,
+              live: bool = False) -> SweepSummary:
+    """Evaluate every row of ``rows`` (a :class:`~busopt.sweep.spec.Rows` or an array ``(N, D)``)
+    not yet in ``store`` on ``engine``, storing each chunk as it ends; the rows are made a chunk at
+    a time. ``progress(str)`` is told rows done, failures, rate and ETA (``live``: a tqdm bar on
+    stderr instead)."""
+    rows = as_rows(problem.parameters, rows)
     outputs, roads = sampler(problem).outputs, len(problem.routes)
-    todo, names, skipped = _tasks(store, X, chunk)
+    todo, skipped = _todo(store, rows, chunk)
     store.begin()
-    started, told, done, failed, busy, cpu = time.perf_counter(), 0.0, 0, 0, 0.0, 0.0
-    if skipped:
-        progress(f"sweep: {skipped} of {X.shape[0]} rows already stored, {X.shape[0] - skipped} to go")
-    for count, (first, result) in enumerate(engine.map(problem, todo), start=1):
-        rows = X[first : first + chunk]
-        store.write_chunk(names[first], first, problem.parameters, rows, outputs, result.values, result.errors)
-        done += rows.shape[0]
-        failed += sum(1 for e in result.errors if e)
-        busy, cpu = busy + result.seconds, cpu + result.cpu
-        now = time.perf_counter() - started
-        if count == 1 or count == len(todo) or now - told >= PROGRESS_EVERY:
-            told, rate = now, done / max(now, 1e-9)
-            eta = (X.shape[0] - skipped - done) / max(rate, 1e-9)
-            progress(f"sweep: {skipped + done}/{X.shape[0]} rows stored ({failed} failed), "
-                     f"{rate * roads:.0f} crossings/s, ETA {eta:.0f} s")
+    shown = Progress(rows.count, skipped, roads, len(todo), progress, live)
+    started, busy, cpu = time.perf_counter(), 0.0, 0.0
+    tasks = ((first, rows.block(first, min(first + chunk, rows.count))) for first in todo)
+    try:
+        for first, result in engine.map(problem, tasks):
+            block = rows.block(first, min(first + chunk, rows.count))
+            store.write_chunk(chunk_name(store.digest, first, block), first, problem.parameters, block, outputs,
+                              result.values, result.errors)
+            shown.update(block.shape[0], sum(1 for e in result.errors if e))
+            busy, cpu = busy + result.seconds, cpu + result.cpu
+    finally:
+        shown.close()
     seconds = time.perf_counter() - started
-    summary = SweepSummary(int(X.shape[0]), failed, skipped, len(todo), seconds, done * roads / max(seconds, 1e-9),
-                           engine.name, busy, cpu)
+    summary = SweepSummary(int(rows.count), shown.failed, skipped, len(todo), seconds,
+                           shown.done * roads / max(seconds, 1e-9), engine.name, busy, cpu)
     store.write_summary(summary.to_dict())
     return summary

@@ -3,7 +3,7 @@
 A sweep is a table of rows, one crossing per row and road: each row sets some :class:`Bus` fields
 and the speed, the other fields keep the config's bus. The rows come from a grid (the Cartesian
 product of each parameter's values, the last parameter varying fastest) or from samples (uniform
-random with a seed, the unscrambled Sobol sequence of SALib, or a CSV file of rows). Without
+random with a seed, the unscrambled Sobol sequence (SALib's points), or a CSV file of rows). Without
 ``speed`` among the parameters, every row is crossed with ``run.speeds`` (speed varies fastest).
 
 .. code-block:: toml
@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import itertools
+import hashlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,13 +41,15 @@ from ..sensitivity.samples import Criterion
 from ..validation import check_keys, choice, number, pair, whole
 from ..validity import check_speed
 
-__all__ = ["SweepSpec", "parse_output", "sweep_rows", "DEFAULT_CHUNK"]
+__all__ = ["SweepSpec", "parse_output", "sweep_rows", "Rows", "ArrayRows", "SpecRows", "DEFAULT_CHUNK"]
 
 #: Rows per task: the per-task overhead of Dask is ~2 ms, a chunk of 64 crossings takes ~0.1-1 s.
 DEFAULT_CHUNK = 64
 _METHODS = ("random", "sobol", "csv")
 #: Largest number of rows a sweep may hold (10^8 rows x 8 columns: 6.4 GB of float64 in memory).
 MAX_ROWS = 100_000_000
+#: Rows hashed at a time by :meth:`Rows.sha256` (3 MB of a 6-column sweep).
+HASH_BLOCK = 65_536
 
 
 @dataclass(frozen=True)
@@ -222,30 +224,109 @@ def _read_csv(path: Path) -> tuple[tuple, tuple]:
     return names, tuple(rows)
 
 
-def sweep_rows(spec: SweepSpec, speeds) -> tuple[tuple, np.ndarray]:
-    """The sweep's columns and rows ``(N, D)`` [SI], in a fixed order: ``speed`` appended (varying
-    fastest) from ``speeds`` [m/s] when the spec does not vary it."""
-    if spec.grid is not None:
-        X = np.array(list(itertools.product(*spec.grid)), dtype=float).reshape(-1, len(spec.parameters))
-    elif spec.method == "csv":
-        X = np.array(spec.csv_rows, dtype=float)
-    else:
-        X = _sampled(spec)
-    names = spec.parameters
-    if "speed" not in names:
-        speeds = np.asarray(speeds, dtype=float)
-        X = np.column_stack([np.repeat(X, speeds.size, axis=0), np.tile(speeds, X.shape[0])])
-        names = names + ("speed",)
-    return names, X
+class Rows:
+    """A sweep's rows, made a block at a time (a 10^7-row sweep is never held whole).
+
+    Attributes
+    ----------
+    names : tuple of str
+        The columns (SI units).
+    count : int
+        Rows.
+    """
+
+    names: tuple = ()
+    count: int = 0
+
+    def block(self, first: int, stop: int) -> np.ndarray:
+        """Rows ``first .. stop - 1`` as ``(stop - first, D)`` float64."""
+        raise NotImplementedError
+
+    def blocks(self, size: int):
+        """``(first, rows)`` of consecutive blocks of ``size`` rows (the last one shorter)."""
+        for first in range(0, self.count, size):
+            yield first, self.block(first, min(first + size, self.count))
+
+    def sha256(self) -> str:
+        """SHA-256 of every row's float64 bytes, row after row (the manifest's ``rows_sha256``)."""
+        digest = hashlib.sha256()
+        for _, rows in self.blocks(HASH_BLOCK):
+            digest.update(np.ascontiguousarray(rows, dtype=np.float64).tobytes())
+        return digest.hexdigest()
 
 
-def _sampled(spec: SweepSpec) -> np.ndarray:
-    """``n`` uniform samples in the ranges: numpy's PCG64 of ``seed``, or SALib's Sobol sequence."""
-    lo, hi = (np.array(b, dtype=float) for b in zip(*spec.ranges))
+class ArrayRows(Rows):
+    """Rows already in memory, ``X (N, D)`` (the sensitivity rows, a CSV's, tests')."""
+
+    def __init__(self, names, X):
+        self.names, self.X = tuple(names), np.atleast_2d(np.asarray(X, dtype=float))
+        self.count = int(self.X.shape[0])
+
+    def block(self, first: int, stop: int) -> np.ndarray:
+        return self.X[first:stop]
+
+
+class SpecRows(Rows):
+    """The rows of a :class:`SweepSpec`, each block computed from its row numbers: a grid's by
+    unravelling them, ``random`` by advancing PCG64 to the block, ``sobol`` by fast-forwarding the
+    sequence (scipy.stats.qmc, unscrambled: the points of SALib's ``sobol_sequence``); without
+    ``speed`` among the parameters every row is crossed with ``speeds`` [m/s] (speed fastest)."""
+
+    def __init__(self, spec: SweepSpec, speeds=()):
+        self.spec, self.speeds = spec, np.asarray(speeds, dtype=float).ravel()
+        self.crossed = "speed" not in spec.parameters
+        self.names = spec.parameters + (("speed",) if self.crossed else ())
+        if spec.grid is not None:
+            base = math.prod(len(axis) for axis in spec.grid)
+        else:
+            base = len(spec.csv_rows) if spec.method == "csv" else spec.n
+        self.base = base
+        self.count = base * (self.speeds.size if self.crossed else 1)
+
+    def block(self, first: int, stop: int) -> np.ndarray:
+        if not self.crossed:
+            return self._base(first, stop)
+        rows, ns = np.arange(first, stop), self.speeds.size
+        if rows.size == 0:
+            return np.empty((0, len(self.names)))
+        lo = first // ns
+        base = self._base(lo, (stop - 1) // ns + 1)
+        return np.column_stack([base[rows // ns - lo], self.speeds[rows % ns]])
+
+    def _base(self, first: int, stop: int) -> np.ndarray:
+        spec, d = self.spec, len(self.spec.parameters)
+        if spec.grid is not None:
+            index = np.unravel_index(np.arange(first, stop), tuple(len(axis) for axis in spec.grid))
+            return np.column_stack([np.asarray(axis, dtype=float)[i] for axis, i in zip(spec.grid, index)]).reshape(-1, d)
+        if spec.method == "csv":
+            return np.array(spec.csv_rows[first:stop], dtype=float).reshape(-1, d)
+        lo, hi = (np.array(b, dtype=float) for b in zip(*spec.ranges))
+        return lo + _unit(spec, first, stop) * (hi - lo)
+
+
+def _unit(spec: SweepSpec, first: int, stop: int) -> np.ndarray:
+    """Uniform points ``first .. stop - 1`` in the unit cube: PCG64 of ``seed`` (row-major draws,
+    as ``default_rng(seed).random((n, D))``), or the unscrambled Sobol sequence."""
+    d = len(spec.parameters)
     if spec.method == "random":
-        unit = np.random.default_rng(spec.seed).random((spec.n, len(spec.parameters)))
-    else:
-        from SALib.sample import sobol_sequence  # SALib's import is slow: only for a Sobol sweep
+        generator = np.random.default_rng(spec.seed)
+        generator.bit_generator.advance(first * d)  # random() takes one 64-bit draw per number
+        return generator.random((stop - first, d))
+    import warnings
 
-        unit = sobol_sequence.sample(spec.n, len(spec.parameters))
-    return lo + unit * (hi - lo)
+    from scipy.stats import qmc
+
+    sequence = qmc.Sobol(d, scramble=False)
+    if first:
+        sequence.fast_forward(first)
+    with warnings.catch_warnings():  # "balance properties" of n not a power of two: a sweep's choice
+        warnings.simplefilter("ignore", UserWarning)
+        return sequence.random(stop - first)
+
+
+def sweep_rows(spec: SweepSpec, speeds) -> tuple[tuple, np.ndarray]:
+    """The sweep's columns and all its rows ``(N, D)`` [SI] in memory (:class:`SpecRows` makes
+    them a block at a time): ``speed`` appended (varying fastest) from ``speeds`` [m/s] when the
+    spec does not vary it."""
+    rows = SpecRows(spec, speeds)
+    return rows.names, rows.block(0, rows.count)
