@@ -141,6 +141,9 @@ def test_rows_are_made_a_block_at_a_time_equal_to_the_whole(tmp_path):
     ({"grid": {"k_front": [1e5]}, "chunk": 0}, "sweep.chunk = 0 must be a whole number >= 1"),
     ({"samples": {"method": "lhs"}}, "sweep.samples.method = 'lhs'; allowed values are random, sobol, csv"),
     ({"samples": {"method": "sobol", "n": 4, "ranges": {"mass": [2.0, 1.0]}}}, "lower 2 > upper 1"),
+    ({"grid": {"road": [1.0]}}, "sweep.grid.road must be a non-empty list of names"),
+    ({"grid": {"load_case": ["full", "full"]}}, "sweep.grid.load_case names a value twice"),
+    ({"samples": {"method": "sobol", "n": 4, "ranges": {"road": [1, 2]}}}, "road takes names, so it is a [sweep.grid]"),
 ])
 def test_bad_sweep_sections_are_one_line_errors(table, message):
     with pytest.raises(ParameterError) as err:
@@ -187,6 +190,54 @@ def test_a_row_cvodes_fails_on_is_stored_as_failed_and_the_others_succeed(tmp_pa
     _run(_config(tmp_path, good, "good.toml"), tmp_path / "good")
     alone = load(tmp_path / "good")["seat@0.0.peak_acceleration"].to_numpy()
     np.testing.assert_allclose(frame["seat@0.0.peak_acceleration"][:2], alone, rtol=1e-12)
+
+
+CHOICE = """
+[bus]
+preset = "city-bus-12m"
+[run]
+tail = 5.0
+[sweep]
+outputs = ["peak_acceleration@0.0", "peak_deflection@front_axle"]
+chunk = 12
+[sweep.grid]
+road = ["uk-round-top-75", "bump.csv"]
+load_case = ["empty", "full"]
+k_front = [2.0e5, 3.0e5]
+speed = [4.0, 6.0, 8.0]
+"""
+
+
+def test_roads_and_load_cases_as_sweep_parameters(tmp_path):
+    """Every row against the CrossingSampler of its own road (a catalogue hump, a profile file)
+    and load-case bus, each row alone; names stored as strings; unknown names are one line."""
+    from busopt.humps import standard_hump
+    from busopt.load_cases import preset_load_cases
+    from busopt.road import Profile, Route
+    from busopt.sensitivity.samples import CrossingSampler, Criterion
+
+    x = np.linspace(0.0, 3.0, 31)
+    (tmp_path / "bump.csv").write_text("x,y\n" + "".join(f"{a},{0.05 * np.sin(np.pi * a / 3) ** 2}\n" for a in x))
+    _run(_config(tmp_path, CHOICE), tmp_path / "store")
+    frame = load(tmp_path / "store")
+    assert len(frame) == 24 and (frame["status"] == "ok").all()
+    assert frame["road"].tolist()[::6] == ["uk-round-top-75", "uk-round-top-75", f"{tmp_path}/bump.csv", f"{tmp_path}/bump.csv"]
+    cases = preset_load_cases("city-bus-12m")
+    roads = {"uk-round-top-75": Route.single(standard_hump("uk-round-top-75").feature),
+             f"{tmp_path}/bump.csv": Route.single(Profile.from_csv(tmp_path / "bump.csv"))}
+    criteria = (Criterion("peak_acceleration", 0.0), Criterion("peak_deflection", "front_axle"))
+    for i in (0, 7, 14, 23):
+        row = frame.iloc[i]
+        alone = CrossingSampler(cases[row["load_case"]], roads[row["road"]], ("k_front", "speed"), criteria, tail=5.0)
+        want = alone.evaluate([[row["k_front"], row["speed"]]])[0]
+        got = row[["seat@0.0.peak_acceleration", "front_axle.peak_deflection"]].to_numpy(float)
+        np.testing.assert_allclose(got, want, rtol=1e-12)
+    for bad, message in ((CHOICE.replace('"empty", "full"', '"empty", "crowded"'), "'crowded' is not a load case of "
+                          "city-bus-12m; allowed: empty, seated, full"),
+                         (CHOICE.replace('"uk-round-top-75", "bump.csv"', '"uk-hump"'), "'uk-hump' is neither a "
+                          "catalogue hump")):
+        with pytest.raises(ParameterError, match=message):
+            problem_of(load_config(_config(tmp_path, bad, "bad.toml")))
 
 
 def test_resume_skips_stored_chunks_and_a_left_over_temporary(tmp_path):

@@ -9,7 +9,10 @@ import sys
 from pathlib import Path
 
 from .. import interrupt
-from ..bus import ParameterError
+from ..bus import PRESETS, ParameterError
+from ..humps import catalogue_names, standard_hump
+from ..load_cases import preset_load_cases
+from ..road import Profile, Route
 from ..outputs import default_output_path
 from ..sensitivity.samples import default_criteria
 from ..sweep import Store, SweepProblem, load as load_store, open_engine, run_sweep, sweep_config
@@ -33,8 +36,35 @@ def problem_of(cfg):
     columns = rows.names
     metric = cfg.criterion.metric if cfg.criterion.metric in ("peak", "weighted_rms", "vdv") else "peak"
     criteria = spec.outputs or default_criteria(cfg.seat_positions, metric)
-    problem = SweepProblem(cfg.bus, tuple(cfg.routes), columns, tuple(criteria), cfg.model, cfg.tail, cfg.options)
+    choices = tuple((name, names, _variants(cfg, name, names)) for name, names in spec.labels().items())
+    problem = SweepProblem(cfg.bus, tuple(cfg.routes), columns, tuple(criteria), cfg.model, cfg.tail, cfg.options,
+                           choices=choices)
     return problem, rows, spec.chunk
+
+
+def _variants(cfg, name: str, names: tuple) -> tuple:
+    """The Route of each ``road`` name (a catalogue hump, or a profile CSV file) or the Bus of each
+    ``load_case`` (the preset's load cases of the config's bus); one-line ParameterError otherwise."""
+    if name == "road":
+        if len(cfg.routes) > 1:
+            raise ParameterError("sweep.grid.road replaces the road: use it with one [road], not [[roads]]")
+        return tuple(_road(n) for n in names)
+    preset = cfg.bus_name.removesuffix(" (edited)")
+    cases = preset_load_cases(preset, cfg.bus) if preset in PRESETS else {"as given": cfg.bus}
+    for n in names:
+        if n not in cases:
+            raise ParameterError(f"sweep.grid.load_case = {n!r} is not a load case of {preset}; "
+                                 f"allowed: {', '.join(cases)}")
+    return tuple(cases[n] for n in names)
+
+
+def _road(name: str) -> Route:
+    if name.endswith(".csv"):
+        return Route.single(Profile.from_csv(Path(name)), Path(name).stem)
+    if name not in catalogue_names():
+        raise ParameterError(f"sweep.grid.road = {name!r} is neither a catalogue hump (busopt humps --list: "
+                             f"{', '.join(catalogue_names())}) nor a profile .csv file")
+    return Route.single(standard_hump(name).feature, name)
 
 
 def _dashboard(engine) -> str:
@@ -51,7 +81,8 @@ def _write_figure(out: Path, config: dict) -> str | None:
     from ..plotting_sweep import plot_sweep  # matplotlib only when the figure is drawn
 
     frame = load_store(out)
-    varied = [c for c in config["columns"] if frame[c].nunique() > 1] or config["columns"][:1]
+    numbers = [c for c in config["columns"] if c not in config.get("choices", {})]  # names are averaged over
+    varied = [c for c in numbers if frame[c].nunique() > 1] or numbers[:1]
     tmp = out / ".sweep.png.tmp.png"
     plot_sweep(frame, config["outputs"][0], config["columns"], tmp, *varied[:2])
     os.replace(tmp, out / "sweep.png")

@@ -38,7 +38,7 @@ from ..sensitivity.samples import CrossingSampler
 
 __all__ = ["SweepProblem", "ChunkResult", "sampler", "evaluate_chunk", "run_task", "engine_evaluator", "InProcess",
            "DaskEngine",
-           "trim_warning", "WORKER_CONFIG", "open_engine", "require", "CONNECT_TIMEOUT"]
+           "trim_warning", "fingerprint", "WORKER_CONFIG", "open_engine", "require", "CONNECT_TIMEOUT"]
 
 #: Seconds to wait for ``--scheduler ADDRESS`` before giving up (one line, exit 2).
 CONNECT_TIMEOUT = 10.0
@@ -94,6 +94,9 @@ class SweepProblem:
     options : SolverOptions
     speed : float or None
         [m/s] of every row when ``speed`` is not a column.
+    choices : tuple of (str, tuple of str, tuple)
+        The name parameters: ``(column, names, variants)``, a Route per name for ``road``, a Bus
+        per name for ``load_case``; a row holds the index of its name in that column.
     """
 
     bus: Bus
@@ -104,21 +107,78 @@ class SweepProblem:
     tail: float = 20.0
     options: SolverOptions = SolverOptions()
     speed: float | None = None
+    choices: tuple = ()
+
+    @property
+    def numeric(self) -> list:
+        """Positions of the columns that are numbers (not a ``road`` or ``load_case`` index)."""
+        named = {c for c, _, _ in self.choices}
+        return [j for j, name in enumerate(self.parameters) if name not in named]
+
+    def variant(self, key: tuple) -> "SweepProblem":
+        """The problem of one road and load case (``key``: an index per choice), numbers only."""
+        bus, routes = self.bus, self.routes
+        for (column, _, variants), index in zip(self.choices, key):
+            if column == "road":
+                routes = (variants[index],)
+            else:
+                bus = variants[index]
+        return dataclasses.replace(self, bus=bus, routes=routes, choices=(),
+                                   parameters=tuple(self.parameters[j] for j in self.numeric))
+
+    def groups(self, X: np.ndarray):
+        """``(variant problem, row positions)`` of the rows ``X`` by road and load case, in order."""
+        if not self.choices:
+            yield self, np.arange(X.shape[0])
+            return
+        where = [self.parameters.index(c) for c, _, _ in self.choices]
+        keys = X[:, where].astype(int)
+        for key in dict.fromkeys(map(tuple, keys)):
+            yield self.variant(key), np.flatnonzero((keys == key).all(axis=1))
 
     def payload(self) -> bytes:
-        """The problem pickled: what a worker receives (a few kB; the CasADi functions are rebuilt)."""
-        return pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL)
+        """The problem pickled: what a worker receives (a few kB; the CasADi functions are rebuilt).
+        A road profile holds a spline closure, which only cloudpickle (Dask's) pickles."""
+        try:
+            return pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL)
+        except (AttributeError, pickle.PicklingError):
+            return require("cloudpickle").dumps(self, protocol=pickle.HIGHEST_PROTOCOL)
 
     def describe(self) -> dict:
         """JSON-ready description for the store's manifest (the roads as a SHA-256 of their pickle)."""
         return {"bus": dataclasses.asdict(self.bus), "parameters": list(self.parameters),
                 "outputs": [c.label for c in self.criteria], "model": self.model, "tail": self.tail,
                 "options": dataclasses.asdict(self.options), "speed": self.speed,
-                "roads_sha256": hashlib.sha256(pickle.dumps(self.routes, protocol=4)).hexdigest()}
+                "roads_sha256": fingerprint(self.routes),
+                **({"choices": {c: list(names) for c, names, _ in self.choices},
+                    "choices_sha256": fingerprint(self.choices)} if self.choices else {})}
 
     def key(self) -> str:
         """SHA-256 of :meth:`describe`: the cache key of the built functions in every process."""
         return hashlib.sha256(json.dumps(self.describe(), sort_keys=True).encode()).hexdigest()
+
+
+def fingerprint(value) -> str:
+    """SHA-256 of a value's content: dataclasses by their declared fields (a road profile's derived
+    spline is not one), arrays by their bytes, numbers by ``repr``; the same in every process."""
+    digest = hashlib.sha256()
+
+    def feed(item) -> None:
+        if dataclasses.is_dataclass(item) and not isinstance(item, type):
+            digest.update(type(item).__qualname__.encode())
+            for f in dataclasses.fields(item):
+                feed(getattr(item, f.name))
+        elif isinstance(item, np.ndarray):
+            digest.update(repr((item.dtype.str, item.shape)).encode() + np.ascontiguousarray(item).tobytes())
+        elif isinstance(item, (tuple, list)):
+            digest.update(f"[{len(item)}".encode())
+            for element in item:
+                feed(element)
+        else:
+            digest.update(repr(item).encode())
+
+    feed(value)
+    return digest.hexdigest()
 
 
 _SAMPLERS: dict = {}
@@ -126,6 +186,8 @@ _SAMPLERS: dict = {}
 
 def sampler(problem: SweepProblem) -> CrossingSampler:
     """The problem's :class:`CrossingSampler`, built once per process (its CasADi functions too)."""
+    if problem.choices:  # the outputs of every variant are those of the first
+        return sampler(problem.variant((0,) * len(problem.choices)))
     key = problem.key()
     if key not in _SAMPLERS:
         _SAMPLERS[key] = CrossingSampler(problem.bus, list(problem.routes), problem.parameters, problem.criteria,
@@ -148,10 +210,21 @@ class ChunkResult:
 def evaluate_chunk(problem: SweepProblem, X: np.ndarray) -> ChunkResult:
     """The outputs of the rows ``X (n, D)``; a row CVODES fails on is recorded, not raised.
 
-    The ordinary rows are evaluated together (stacked); a row whose body frequency is beyond
+    Rows are grouped by their road and load case (:attr:`SweepProblem.choices`); in a group the
+    ordinary rows are evaluated together (stacked); a row whose body frequency is beyond
     :data:`MAX_FREQUENCY` [Hz], and every row of a batch that failed, alone.
     """
     started, cpu = time.perf_counter(), time.process_time()
+    values, errors = np.full((X.shape[0], len(sampler(problem).outputs)), np.nan), [""] * X.shape[0]
+    for variant, rows in problem.groups(X):
+        values[rows], group_errors = _evaluate_rows(variant, X[np.ix_(rows, problem.numeric)])
+        for i, error in zip(rows, group_errors):
+            errors[i] = error
+    return ChunkResult(values, tuple(errors), time.perf_counter() - started, time.process_time() - cpu)
+
+
+def _evaluate_rows(problem: SweepProblem, X: np.ndarray) -> tuple[np.ndarray, list]:
+    """Values ``(n, K)`` (NaN where failed) and error texts of rows of one road and bus."""
     s = sampler(problem)
     values, errors = np.full((X.shape[0], len(s.outputs)), np.nan), [""] * X.shape[0]
     ordinary = np.flatnonzero(~_extreme(s, X))
@@ -168,7 +241,7 @@ def evaluate_chunk(problem: SweepProblem, X: np.ndarray) -> ChunkResult:
             interrupt.check()
             text = str(err).splitlines()[-1] if str(err) else ""
             errors[i] = text if isinstance(err, RuntimeError) else f"{type(err).__name__}: {text}"
-    return ChunkResult(values, tuple(errors), time.perf_counter() - started, time.process_time() - cpu)
+    return values, errors
 
 
 def _extreme(s: CrossingSampler, X: np.ndarray) -> np.ndarray:

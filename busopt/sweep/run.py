@@ -129,7 +129,7 @@ def run_sweep(problem: SweepProblem, rows, store: Store, engine, *, chunk: int, 
         for first, result in engine.map(problem, tasks):
             block = rows.block(first, min(first + chunk, rows.count))
             store.write_chunk(chunk_name(store.digest, first, block), first, problem.parameters, block, outputs,
-                              result.values, result.errors)
+                              result.values, result.errors, {c: names for c, names, _ in problem.choices})
             shown.update(block.shape[0], sum(1 for e in result.errors if e))
             busy, cpu = busy + result.seconds, cpu + result.cpu
     finally:

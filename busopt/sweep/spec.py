@@ -41,13 +41,16 @@ from ..sensitivity.samples import Criterion
 from ..validation import check_keys, choice, number, pair, whole
 from ..validity import check_speed
 
-__all__ = ["SweepSpec", "parse_output", "sweep_rows", "Rows", "ArrayRows", "SpecRows", "DEFAULT_CHUNK"]
+__all__ = ["SweepSpec", "CHOICES", "parse_output", "sweep_rows", "Rows", "ArrayRows", "SpecRows", "DEFAULT_CHUNK"]
 
 #: Rows per task: the per-task overhead of Dask is ~2 ms, a chunk of 64 crossings takes ~0.1-1 s.
 DEFAULT_CHUNK = 64
 _METHODS = ("random", "sobol", "csv")
 #: Largest number of rows a sweep may hold (10^8 rows x 8 columns: 6.4 GB of float64 in memory).
 MAX_ROWS = 100_000_000
+#: Parameters that take names, not numbers (grid only); a row holds the index of its name.
+CHOICES = {"road": "catalogue humps of `busopt humps --list`, or profile CSV files",
+           "load_case": "load cases of the bus preset, e.g. empty, seated, full"}
 #: Rows hashed at a time by :meth:`Rows.sha256` (3 MB of a 6-column sweep).
 HASH_BLOCK = 65_536
 
@@ -88,6 +91,12 @@ class SweepSpec:
     outputs: tuple | None = None
     chunk: int = DEFAULT_CHUNK
 
+    def labels(self) -> dict:
+        """``{parameter: names}`` of the grid's name parameters (``road``, ``load_case``)."""
+        if self.grid is None:
+            return {}
+        return {n: axis for n, axis in zip(self.parameters, self.grid) if n in CHOICES}
+
     @classmethod
     def from_table(cls, table: dict | None, base_dir: Path = Path(".")) -> "SweepSpec | None":
         """The section as written (None without it); one-line :class:`ParameterError` otherwise."""
@@ -104,7 +113,7 @@ class SweepSpec:
                                      f"[\"peak_acceleration@9.0\"], got {outputs!r}")
             outputs = tuple(parse_output(text) for text in outputs)
         if "grid" in table:
-            names, grid = _grid(table["grid"])
+            names, grid = _grid(table["grid"], base_dir)
             return cls(names, grid=grid, outputs=outputs, chunk=chunk)
         return dataclasses.replace(_samples(table["samples"], base_dir), outputs=outputs, chunk=chunk)
 
@@ -131,8 +140,24 @@ def _check_value(name: str, value, where: str) -> float:
 
 def _check_name(name: str, where: str) -> None:
     fields = {f.name for f in dataclasses.fields(Bus)}
-    if name != "speed" and name not in fields:
-        raise ParameterError(f"{where}.{name} is not a sweep parameter; allowed: speed, {', '.join(sorted(fields))}")
+    if name in CHOICES and not where.startswith("sweep.grid"):
+        raise ParameterError(f"{where}.{name}: {name} takes names, so it is a [sweep.grid] parameter only")
+    if name != "speed" and name not in fields and name not in CHOICES:
+        raise ParameterError(f"{where}.{name} is not a sweep parameter; allowed: speed, {', '.join(CHOICES)}, "
+                             f"{', '.join(sorted(fields))}")
+
+
+def _choices(name: str, value, base_dir: Path) -> tuple:
+    """A ``road`` or ``load_case`` axis: a non-empty list of distinct names (checked against the
+    catalogue or the bus when the sweep is set up); a road file (``*.csv``) relative to the config."""
+    where = f"sweep.grid.{name}"
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
+        raise ParameterError(f"{where} must be a non-empty list of names ({CHOICES[name]}), got {value!r}")
+    if len(set(value)) != len(value):
+        raise ParameterError(f"{where} names a value twice: {', '.join(value)}")
+    if name == "road":
+        value = [str(base_dir / v) if v.endswith(".csv") and not Path(v).is_absolute() else v for v in value]
+    return tuple(value)
 
 
 def _axis(name: str, value) -> tuple:
@@ -159,12 +184,12 @@ def _axis(name: str, value) -> tuple:
     return tuple(_check_value(name, v, "sweep.grid") for v in value)
 
 
-def _grid(table) -> tuple[tuple, tuple]:
+def _grid(table, base_dir: Path) -> tuple[tuple, tuple]:
     if not isinstance(table, dict) or not table:
         raise ParameterError(f"sweep.grid must be a non-empty table of parameters, got {table!r}")
     for name in table:
         _check_name(name, "sweep.grid")
-    grid = tuple(_axis(name, value) for name, value in table.items())
+    grid = tuple(_choices(name, value, base_dir) if name in CHOICES else _axis(name, value) for name, value in table.items())
     if math.prod(len(axis) for axis in grid) > MAX_ROWS:
         raise ParameterError(f"sweep.grid has {math.prod(len(a) for a in grid)} rows; at most {MAX_ROWS} allowed")
     return tuple(table), grid
@@ -297,11 +322,16 @@ class SpecRows(Rows):
         spec, d = self.spec, len(self.spec.parameters)
         if spec.grid is not None:
             index = np.unravel_index(np.arange(first, stop), tuple(len(axis) for axis in spec.grid))
-            return np.column_stack([np.asarray(axis, dtype=float)[i] for axis, i in zip(spec.grid, index)]).reshape(-1, d)
+            return np.column_stack([_numbers(axis)[i] for axis, i in zip(spec.grid, index)]).reshape(-1, d)
         if spec.method == "csv":
             return np.array(spec.csv_rows[first:stop], dtype=float).reshape(-1, d)
         lo, hi = (np.array(b, dtype=float) for b in zip(*spec.ranges))
         return lo + _unit(spec, first, stop) * (hi - lo)
+
+
+def _numbers(axis: tuple) -> np.ndarray:
+    """A grid axis as numbers: its values, or the index of each name (``road``, ``load_case``)."""
+    return np.arange(len(axis), dtype=float) if isinstance(axis[0], str) else np.asarray(axis, dtype=float)
 
 
 def _unit(spec: SweepSpec, first: int, stop: int) -> np.ndarray:

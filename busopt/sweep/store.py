@@ -115,12 +115,14 @@ class Store:
         folder = self.path / CHUNKS
         return {p.stem for p in folder.glob("*.parquet")} if folder.is_dir() else set()
 
-    def write_chunk(self, name: str, first_row: int, parameters, X, outputs, values, errors) -> None:
-        """Store one chunk: rows ``first_row ...``, parameter columns ``X``, output ``values``, errors."""
-        pa = self.pyarrow
+    def write_chunk(self, name: str, first_row: int, parameters, X, outputs, values, errors, labels=None) -> None:
+        """Store one chunk: rows ``first_row ...``, parameter columns ``X``, output ``values``, errors;
+        a column in ``labels`` (``{column: names}``) holds indices, stored as their names."""
+        pa, labels = self.pyarrow, labels or {}
         n = X.shape[0]
         columns = {"row": pa.array(np.arange(first_row, first_row + n, dtype=np.int64))}
-        columns.update({p: pa.array(X[:, j]) for j, p in enumerate(parameters)})
+        columns.update({p: pa.array([labels[p][int(i)] for i in X[:, j]], pa.string()) if p in labels
+                        else pa.array(X[:, j]) for j, p in enumerate(parameters)})
         columns.update({o: pa.array(values[:, k]) for k, o in enumerate(outputs)})
         columns["status"] = pa.array([STATUS_FAILED if e else STATUS_OK for e in errors], pa.string())
         columns["error"] = pa.array(list(errors), pa.string())
@@ -143,8 +145,10 @@ def load(path, *, as_table: bool = False):
     files = sorted((path / CHUNKS).glob("*.parquet"))
     if not files:
         config = json.loads((path / MANIFEST).read_text())["config"]
+        named = config.get("choices", {})
         names = ["row", *config["columns"], *config["outputs"], "status", "error"]
-        types = [pa.int64()] + [pa.float64()] * (len(names) - 3) + [pa.string(), pa.string()]
+        types = ([pa.int64()] + [pa.string() if c in named else pa.float64() for c in config["columns"]]
+                 + [pa.float64()] * len(config["outputs"]) + [pa.string(), pa.string()])
         table = pa.table({n: pa.array([], t) for n, t in zip(names, types)})
     else:
         table = pa.concat_tables([parquet.read_table(f) for f in files])
