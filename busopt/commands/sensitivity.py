@@ -14,6 +14,7 @@ from ..sensitivity.further import global_section, post_optimal_section
 from ..sweep.engine import open_engine
 from ..sensitivity.report import global_sections, post_optimal_sections
 from .common import load, progress, write_outputs
+from .sweep import warn_engine
 
 __all__ = ["main", "write_sensitivity_outputs", "report_title"]
 
@@ -67,6 +68,7 @@ def main(args) -> int:
 
     # The cluster is reached (or refused, one line) before minutes of analyses, not after them.
     with open_engine(args.workers, args.scheduler, args.connect_timeout) as engine:
+        warn_engine(engine)
         engine = None if args.workers is None and args.scheduler is None else engine
         out, data = write_outputs(args, "sensitivity", compute, write_sensitivity_outputs)
     if args.json:

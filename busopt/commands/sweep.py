@@ -19,7 +19,7 @@ from ..sweep import Store, SweepProblem, load as load_store, open_engine, run_sw
 from ..sweep.spec import SpecRows
 from .common import load, progress
 
-__all__ = ["main", "problem_of", "FIGURE_MAX_ROWS"]
+__all__ = ["main", "problem_of", "warn_engine", "FIGURE_MAX_ROWS"]
 
 #: The figure reads the whole store back: above this many rows it is left out (``busopt.sweep.load``
 #: and :func:`busopt.plotting_sweep.plot_sweep` draw it on request).
@@ -67,6 +67,12 @@ def _road(name: str) -> Route:
     return Route.single(standard_hump(name).feature, name)
 
 
+def warn_engine(engine) -> None:
+    """The engine's warning (workers of an existing cluster that trim memory) on stderr."""
+    if engine.warning:
+        print(f"busopt: warning: {engine.warning}", file=sys.stderr, flush=True)
+
+
 def _dashboard(engine) -> str:
     """Where a cluster's Dask dashboard is (it needs bokeh); nothing in process."""
     if engine.name == "in-process":
@@ -99,6 +105,7 @@ def main(args) -> int:
     store = Store(out, config, resume=args.resume)
     try:
         with open_engine(args.workers, args.scheduler, args.connect_timeout) as engine:
+            warn_engine(engine)
             progress(f"sweep: {rows.count} rows x {len(problem.routes)} roads in chunks of {chunk} "
                      f"on {engine.name}{_dashboard(engine)}")
             summary = run_sweep(problem, rows, store, engine, chunk=chunk, progress=progress, live=sys.stderr.isatty())

@@ -24,7 +24,6 @@ import itertools
 import json
 import os
 import pickle
-import sys
 import time
 from dataclasses import dataclass
 
@@ -370,10 +369,7 @@ def open_engine(workers: int | None = None, scheduler: str | None = None, timeou
             raise ParameterError(f"--scheduler {scheduler!r} cannot be reached within {timeout:g} s "
                                  f"({type(err).__name__}); start one with `dask scheduler`") from None
         with client:
-            engine = DaskEngine(client, f"scheduler {scheduler}")
-            if engine.warning:
-                print(f"busopt: warning: {engine.warning}", file=sys.stderr)
-            yield engine
+            yield DaskEngine(client, f"scheduler {scheduler}")
         return
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ParameterError(f"--workers = {workers!r} must be a whole number >= 1")
