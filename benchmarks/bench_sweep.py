@@ -6,14 +6,15 @@ ZK6105 (``halfcar``), default solver options, outputs peak |a| at the rear seat 
 deflection; a grid of k_front x k_rear x speed (2-20 m/s) of ``N`` crossings (10^4; ``--quick``
 128), chunks of 64 rows (>= 50 crossings per task).
 
-Cases, all opened at the start and timed in turns (``--rounds``, best wall time kept) in this
-process, each a fresh store through busopt.sweep.run_sweep:
+Cases, timed in turns (``--rounds``, best wall time kept) in this process, one engine open at a
+time, each a fresh store through busopt.sweep.run_sweep:
 
 ``in-process``
     The default engine: chunks one after another, each thread-mapped by CasADi (THREADS).
 ``cluster-1``, ``cluster-2``
     busopt's LocalCluster of 1 and 2 single-threaded worker processes (each still thread-maps
-    its chunk over THREADS). Start-up not timed; every worker is warmed by one chunk first.
+    its chunk over THREADS). Start-up not timed; every worker is warmed by one chunk first (in
+    process too: the CasADi functions are built once per process).
 ``cluster-2-single`` (not with ``--quick``)
     2 workers whose CasADi map uses 1 thread: N single-threaded workers against in-process
     with N threads (for chunks of 64 the stacks are the same as with 2 threads, so the rows are).
@@ -112,16 +113,16 @@ def dask_default_cluster(workers: int):
         yield DaskEngine(client, f"LocalCluster of {workers} workers, Dask's environment")
 
 
-def open_cases(stack: contextlib.ExitStack, quick: bool) -> dict:
-    """The engines of every case, opened (the Dask-environment one last: its nanny leaks the variable)."""
-    cases = {"in-process": stack.enter_context(open_engine()),
-             "cluster-1": stack.enter_context(open_engine(workers=1)),
-             "cluster-2": stack.enter_context(open_engine(workers=2))}
-    if not quick:
-        cases["cluster-2-single"] = stack.enter_context(open_engine(workers=2))
-        assert set(cases["cluster-2-single"].client.run(single_threaded).values()) == {1}
-        cases["cluster-1-dask-env"] = stack.enter_context(dask_default_cluster(1))
-    return cases
+def open_case(name: str):
+    """The engine of one case (a context manager)."""
+    if name == "cluster-1-dask-env":
+        return dask_default_cluster(1)
+    return open_engine(**({"workers": int(name.split("-")[1])} if name.startswith("cluster") else {}))
+
+
+def case_names(quick: bool) -> list:
+    """The cases, the Dask-environment one last (its nanny leaves the variable in this process)."""
+    return ["in-process", "cluster-1", "cluster-2"] + ([] if quick else ["cluster-2-single", "cluster-1-dask-env"])
 
 
 def noop(x):
@@ -180,23 +181,28 @@ def serialize_against_rebuild() -> dict:
 
 
 def measure(problem, X, rounds: int, quick: bool, tmp: Path) -> dict:
-    """Every case timed ``rounds`` times in turns (best wall kept, its CPU with it); rows checked."""
+    """Every case timed ``rounds`` times in turns (best wall kept, its CPU with it); rows checked.
+    One engine is open at a time: idle LocalClusters in this process (their nannies' monitors and
+    schedulers' event loops, on the GIL) made the in-process case 1.9x slower (measured)."""
     result = {}
-    with contextlib.ExitStack() as stack:
-        engines = open_cases(stack, quick)
-        for name, engine in engines.items():
-            timed_sweep(problem, X[: CHUNK * engine.workers], engine, tmp / f"warm-{name}")
-        for round_ in range(rounds):
-            for name, engine in engines.items():
+    for round_ in range(rounds):
+        for name in case_names(quick):
+            with open_case(name) as engine:
+                if name == "cluster-2-single":
+                    assert set(engine.client.run(single_threaded).values()) == {1}
+                # The build, on rows in another order: Crossing.evaluate keeps its last batches,
+                # so warming on the timed chunks themselves would time cache hits.
+                timed_sweep(problem, X[::-1][: CHUNK * engine.workers], engine, tmp / f"warm-{name}-{round_}")
                 case = timed_sweep(problem, X, engine, tmp / f"{name}-{round_}")
-                case["load_average"] = os.getloadavg()[0]
-                if name not in result or case["seconds"] < result[name]["seconds"]:
-                    result[name] = {**case, "crossings_per_s": X.shape[0] / case["seconds"]}
-                difference = _difference(load(tmp / f"{name}-{round_}"), load(tmp / "in-process-0"))
-                # One CasADi thread stacks a chunk of < 100 rows (the last, of 16) differently.
-                assert difference == 0.0 or (name == "cluster-2-single" and difference < 1e-6), (name, difference)
-                result[name]["max_rel_difference"] = max(difference, result[name].get("max_rel_difference", 0.0))
-        result["cluster-2"]["per_task_overhead_ms"] = per_task_overhead(engines["cluster-2"])
+                if name == "cluster-2" and round_ == 0:
+                    case["per_task_overhead_ms"] = per_task_overhead(engine)
+            case["load_average"] = os.getloadavg()[0]
+            if name not in result or case["seconds"] < result[name]["seconds"]:
+                result[name] = {**result.get(name, {}), **case, "crossings_per_s": X.shape[0] / case["seconds"]}
+            difference = _difference(load(tmp / f"{name}-{round_}"), load(tmp / "in-process-0"))
+            # One CasADi thread stacks a chunk of < 100 rows (the last, of 16) differently.
+            assert difference == 0.0 or (name == "cluster-2-single" and difference < 1e-6), (name, difference)
+            result[name]["max_rel_difference"] = max(difference, result[name].get("max_rel_difference", 0.0))
     return result
 
 
