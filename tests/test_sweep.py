@@ -105,6 +105,31 @@ def test_samples_random_sobol_and_csv(tmp_path):
     assert sweep_rows(csv, ())[1].tolist() == [[1.5e5, 6.0], [1.2e5, 7.5]]
 
 
+def test_rows_are_made_a_block_at_a_time_equal_to_the_whole(tmp_path):
+    """SpecRows blocks at any offset against the rows written out whole: the grid by
+    itertools.product, random by default_rng(seed).random((n, D)), Sobol by SALib's sequence."""
+    import hashlib
+
+    from SALib.sample import sobol_sequence
+
+    from busopt.sweep.spec import SpecRows
+
+    grid = SpecRows(SweepSpec.from_table({"grid": {"k_front": [1e5, 2e5, 3e5], "mass": [1e4, 1.2e4]}}), (4.0, 7.0))
+    whole = np.array([(a, b, v) for a, b in itertools.product([1e5, 2e5, 3e5], [1e4, 1.2e4]) for v in (4.0, 7.0)])
+    ranges = {"k_front": [1e5, 2e5], "mass": [1e4, 2e4]}
+    sobol = SpecRows(SweepSpec.from_table({"samples": {"method": "sobol", "n": 300, "ranges": ranges}}), (5.0,))
+    random = SpecRows(SweepSpec.from_table({"samples": {"method": "random", "n": 300, "seed": 7, "ranges": ranges}}), (5.0,))
+    low, span = np.array([1e5, 1e4]), np.array([1e5, 1e4])
+    cases = [(grid, whole),
+             (sobol, np.column_stack([low + sobol_sequence.sample(300, 2) * span, np.full(300, 5.0)])),
+             (random, np.column_stack([low + np.random.default_rng(7).random((300, 2)) * span, np.full(300, 5.0)]))]
+    for rows, want in cases:
+        assert rows.count == want.shape[0]
+        for first, stop in ((0, rows.count), (1, 5), (7, 8), (rows.count - 3, rows.count), (5, 5)):
+            assert np.array_equal(rows.block(first, stop), want[first:stop].reshape(-1, 3))
+        assert rows.sha256() == hashlib.sha256(want.tobytes()).hexdigest()
+
+
 @pytest.mark.parametrize("table, message", [
     ({"grid": {"k_frnt": [1e5]}}, "sweep.grid.k_frnt is not a sweep parameter; allowed: speed,"),
     ({"grid": {"k_front": []}}, "sweep.grid.k_front must be a non-empty list"),
@@ -116,6 +141,9 @@ def test_samples_random_sobol_and_csv(tmp_path):
     ({"grid": {"k_front": [1e5]}, "chunk": 0}, "sweep.chunk = 0 must be a whole number >= 1"),
     ({"samples": {"method": "lhs"}}, "sweep.samples.method = 'lhs'; allowed values are random, sobol, csv"),
     ({"samples": {"method": "sobol", "n": 4, "ranges": {"mass": [2.0, 1.0]}}}, "lower 2 > upper 1"),
+    ({"grid": {"road": [1.0]}}, "sweep.grid.road must be a non-empty list of names"),
+    ({"grid": {"load_case": ["full", "full"]}}, "sweep.grid.load_case names a value twice"),
+    ({"samples": {"method": "sobol", "n": 4, "ranges": {"road": [1, 2]}}}, "road takes names, so it is a [sweep.grid]"),
 ])
 def test_bad_sweep_sections_are_one_line_errors(table, message):
     with pytest.raises(ParameterError) as err:
@@ -164,13 +192,62 @@ def test_a_row_cvodes_fails_on_is_stored_as_failed_and_the_others_succeed(tmp_pa
     np.testing.assert_allclose(frame["seat@0.0.peak_acceleration"][:2], alone, rtol=1e-12)
 
 
+CHOICE = """
+[bus]
+preset = "city-bus-12m"
+[run]
+tail = 5.0
+[sweep]
+outputs = ["peak_acceleration@0.0", "peak_deflection@front_axle"]
+chunk = 12
+[sweep.grid]
+road = ["uk-round-top-75", "bump.csv"]
+load_case = ["empty", "full"]
+k_front = [2.0e5, 3.0e5]
+speed = [4.0, 6.0, 8.0]
+"""
+
+
+def test_roads_and_load_cases_as_sweep_parameters(tmp_path):
+    """Every row against the CrossingSampler of its own road (a catalogue hump, a profile file)
+    and load-case bus, each row alone; names stored as strings; unknown names are one line."""
+    from busopt.humps import standard_hump
+    from busopt.load_cases import preset_load_cases
+    from busopt.road import Profile, Route
+    from busopt.sensitivity.samples import CrossingSampler, Criterion
+
+    x = np.linspace(0.0, 3.0, 31)
+    (tmp_path / "bump.csv").write_text("x,y\n" + "".join(f"{a},{0.05 * np.sin(np.pi * a / 3) ** 2}\n" for a in x))
+    _run(_config(tmp_path, CHOICE), tmp_path / "store")
+    frame = load(tmp_path / "store")
+    assert len(frame) == 24 and (frame["status"] == "ok").all()
+    assert frame["road"].tolist()[::6] == ["uk-round-top-75", "uk-round-top-75", f"{tmp_path}/bump.csv", f"{tmp_path}/bump.csv"]
+    cases = preset_load_cases("city-bus-12m")
+    roads = {"uk-round-top-75": Route.single(standard_hump("uk-round-top-75").feature),
+             f"{tmp_path}/bump.csv": Route.single(Profile.from_csv(tmp_path / "bump.csv"))}
+    criteria = (Criterion("peak_acceleration", 0.0), Criterion("peak_deflection", "front_axle"))
+    for i in (0, 7, 14, 23):
+        row = frame.iloc[i]
+        alone = CrossingSampler(cases[row["load_case"]], roads[row["road"]], ("k_front", "speed"), criteria, tail=5.0)
+        want = alone.evaluate([[row["k_front"], row["speed"]]])[0]
+        got = row[["seat@0.0.peak_acceleration", "front_axle.peak_deflection"]].to_numpy(float)
+        np.testing.assert_allclose(got, want, rtol=1e-12)
+    for bad, message in ((CHOICE.replace('"empty", "full"', '"empty", "crowded"'), "'crowded' is not a load case of "
+                          "city-bus-12m; allowed: empty, seated, full"),
+                         (CHOICE.replace('"uk-round-top-75", "bump.csv"', '"uk-hump"'), "'uk-hump' is neither a "
+                          "catalogue hump")):
+        with pytest.raises(ParameterError, match=message):
+            problem_of(load_config(_config(tmp_path, bad, "bad.toml")))
+
+
 def test_resume_skips_stored_chunks_and_a_left_over_temporary(tmp_path):
     cfg = _config(tmp_path, GRID)
     _run(cfg, tmp_path / "full")
     partial = tmp_path / "partial"
-    problem, X, chunk = problem_of(load_config(cfg))
-    config = sweep_config(problem, problem.parameters, X, chunk)
+    problem, rows, chunk = problem_of(load_config(cfg))
+    config = sweep_config(problem, problem.parameters, rows, chunk)
     store = Store(partial, config)
+    X = rows.block(0, rows.count)
     with open_engine() as engine:
         store.begin()
         for first, result in engine.map(problem, [(0, X[:10]), (20, X[20:30])]):
@@ -415,3 +492,23 @@ def test_bench_sweep_quick_runs_and_reports_its_ratios():
     ratios = report["ratios"]
     assert ratios["speedup_2_over_1"] == pytest.approx(cases["cluster-2"]["crossings_per_s"] / cases["cluster-1"]["crossings_per_s"])
     assert ratios["overhead_1_vs_in_process"] == pytest.approx(cases["cluster-1"]["seconds"] / cases["in-process"]["seconds"] - 1)
+
+
+def test_progress_is_a_live_bar_on_a_terminal_and_lines_elsewhere():
+    import io
+
+    from busopt.sweep.run import Progress
+
+    stream = io.StringIO()
+    bar = Progress(100, 36, 1, 2, live=True, stream=stream)
+    bar.update(32, 1)
+    bar.update(32, 0)
+    bar.close()
+    text = stream.getvalue()
+    assert "100/100" in text and "1 failed" in text and "row/s" in text and "\r" in text  # redrawn in place
+    lines = []
+    log = Progress(100, 36, 2, 2, lines=lines.append)
+    log.update(32, 1)
+    log.update(32, 0)
+    assert lines[0] == "sweep: 36 of 100 rows already stored, 64 to go" and len(lines) == 3
+    assert lines[-1].startswith("sweep: 100/100 rows stored (1 failed), ") and lines[-1].endswith("ETA 0 s")

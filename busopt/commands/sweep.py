@@ -9,13 +9,17 @@ import sys
 from pathlib import Path
 
 from .. import interrupt
-from ..bus import ParameterError
+from ..bus import PRESETS, ParameterError
+from ..humps import catalogue_names, standard_hump
+from ..load_cases import preset_load_cases
+from ..road import Profile, Route
 from ..outputs import default_output_path
 from ..sensitivity.samples import default_criteria
-from ..sweep import Store, SweepProblem, load as load_store, open_engine, run_sweep, sweep_config, sweep_rows
+from ..sweep import Store, SweepProblem, load as load_store, open_engine, run_sweep, sweep_config
+from ..sweep.spec import SpecRows
 from .common import load, progress
 
-__all__ = ["main", "problem_of", "FIGURE_MAX_ROWS"]
+__all__ = ["main", "problem_of", "warn_engine", "FIGURE_MAX_ROWS"]
 
 #: The figure reads the whole store back: above this many rows it is left out (``busopt.sweep.load``
 #: and :func:`busopt.plotting_sweep.plot_sweep` draw it on request).
@@ -23,15 +27,57 @@ FIGURE_MAX_ROWS = 1_000_000
 
 
 def problem_of(cfg):
-    """The config's sweep: ``(SweepProblem, rows (N, D), chunk)``; one-line ParameterError without ``[sweep]``."""
+    """The config's sweep: ``(SweepProblem, rows, chunk)``, the rows a :class:`busopt.sweep.spec.SpecRows`
+    (made a chunk at a time); one-line ParameterError without ``[sweep]``."""
     spec = cfg.sweep
     if spec is None:
         raise ParameterError("busopt sweep needs a [sweep] section with [sweep.grid] or [sweep.samples] (README, Sweeps)")
-    columns, X = sweep_rows(spec, cfg.speeds)
+    rows = SpecRows(spec, cfg.speeds)
+    columns = rows.names
     metric = cfg.criterion.metric if cfg.criterion.metric in ("peak", "weighted_rms", "vdv") else "peak"
     criteria = spec.outputs or default_criteria(cfg.seat_positions, metric)
-    problem = SweepProblem(cfg.bus, tuple(cfg.routes), columns, tuple(criteria), cfg.model, cfg.tail, cfg.options)
-    return problem, X, spec.chunk
+    choices = tuple((name, names, _variants(cfg, name, names)) for name, names in spec.labels().items())
+    problem = SweepProblem(cfg.bus, tuple(cfg.routes), columns, tuple(criteria), cfg.model, cfg.tail, cfg.options,
+                           choices=choices)
+    return problem, rows, spec.chunk
+
+
+def _variants(cfg, name: str, names: tuple) -> tuple:
+    """The Route of each ``road`` name (a catalogue hump, or a profile CSV file) or the Bus of each
+    ``load_case`` (the preset's load cases of the config's bus); one-line ParameterError otherwise."""
+    if name == "road":
+        if len(cfg.routes) > 1:
+            raise ParameterError("sweep.grid.road replaces the road: use it with one [road], not [[roads]]")
+        return tuple(_road(n) for n in names)
+    preset = cfg.bus_name.removesuffix(" (edited)")
+    cases = preset_load_cases(preset, cfg.bus) if preset in PRESETS else {"as given": cfg.bus}
+    for n in names:
+        if n not in cases:
+            raise ParameterError(f"sweep.grid.load_case = {n!r} is not a load case of {preset}; "
+                                 f"allowed: {', '.join(cases)}")
+    return tuple(cases[n] for n in names)
+
+
+def _road(name: str) -> Route:
+    if name.endswith(".csv"):
+        return Route.single(Profile.from_csv(Path(name)), Path(name).stem)
+    if name not in catalogue_names():
+        raise ParameterError(f"sweep.grid.road = {name!r} is neither a catalogue hump (busopt humps --list: "
+                             f"{', '.join(catalogue_names())}) nor a profile .csv file")
+    return Route.single(standard_hump(name).feature, name)
+
+
+def warn_engine(engine) -> None:
+    """The engine's warning (workers of an existing cluster that trim memory) on stderr."""
+    if engine.warning:
+        print(f"busopt: warning: {engine.warning}", file=sys.stderr, flush=True)
+
+
+def _dashboard(engine) -> str:
+    """Where a cluster's Dask dashboard is (it needs bokeh); nothing in process."""
+    if engine.name == "in-process":
+        return ""
+    return f", dashboard {engine.dashboard}" if engine.dashboard else ", no dashboard (pip install bokeh)"
 
 
 def _write_figure(out: Path, config: dict) -> str | None:
@@ -41,7 +87,8 @@ def _write_figure(out: Path, config: dict) -> str | None:
     from ..plotting_sweep import plot_sweep  # matplotlib only when the figure is drawn
 
     frame = load_store(out)
-    varied = [c for c in config["columns"] if frame[c].nunique() > 1] or config["columns"][:1]
+    numbers = [c for c in config["columns"] if c not in config.get("choices", {})]  # names are averaged over
+    varied = [c for c in numbers if frame[c].nunique() > 1] or numbers[:1]
     tmp = out / ".sweep.png.tmp.png"
     plot_sweep(frame, config["outputs"][0], config["columns"], tmp, *varied[:2])
     os.replace(tmp, out / "sweep.png")
@@ -52,16 +99,16 @@ def main(args) -> int:
     """Exit status 0 (failed rows are stored as such, not an error); 130/143 when stopped, with the
     chunks stored so far kept for ``--resume``."""
     cfg = load(args)
-    problem, X, chunk = problem_of(cfg)
-    config = sweep_config(problem, problem.parameters, X, chunk)  # builds the functions: checks every name
+    problem, rows, chunk = problem_of(cfg)
+    config = sweep_config(problem, problem.parameters, rows, chunk)  # builds the functions: checks every name
     out = Path(args.out or default_output_path("sweep"))
     store = Store(out, config, resume=args.resume)
     try:
         with open_engine(args.workers, args.scheduler, args.connect_timeout) as engine:
-            where = f", dashboard {engine.dashboard}" if engine.dashboard else ""
-            progress(f"sweep: {X.shape[0]} rows x {len(problem.routes)} roads in chunks of {chunk} "
-                     f"on {engine.name}{where}")
-            summary = run_sweep(problem, X, store, engine, chunk=chunk, progress=progress)
+            warn_engine(engine)
+            progress(f"sweep: {rows.count} rows x {len(problem.routes)} roads in chunks of {chunk} "
+                     f"on {engine.name}{_dashboard(engine)}")
+            summary = run_sweep(problem, rows, store, engine, chunk=chunk, progress=progress, live=sys.stderr.isatty())
     except KeyboardInterrupt:
         if not (out / "manifest.json").is_file():
             raise

@@ -24,7 +24,6 @@ import itertools
 import json
 import os
 import pickle
-import sys
 import time
 from dataclasses import dataclass
 
@@ -32,12 +31,13 @@ import numpy as np
 
 from .. import interrupt
 from ..bus import Bus, ParameterError
+from ..models.common import unpack
 from ..phases import SolverOptions
 from ..sensitivity.samples import CrossingSampler
 
 __all__ = ["SweepProblem", "ChunkResult", "sampler", "evaluate_chunk", "run_task", "engine_evaluator", "InProcess",
            "DaskEngine",
-           "trim_warning", "WORKER_CONFIG", "open_engine", "require", "CONNECT_TIMEOUT"]
+           "trim_warning", "fingerprint", "WORKER_CONFIG", "open_engine", "require", "CONNECT_TIMEOUT"]
 
 #: Seconds to wait for ``--scheduler ADDRESS`` before giving up (one line, exit 2).
 CONNECT_TIMEOUT = 10.0
@@ -55,6 +55,11 @@ WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": N
                  "distributed.worker.profile.enabled": False}
 #: The environment variable above, which a worker of an existing cluster may still have.
 TRIM_VARIABLE = "MALLOC_TRIM_THRESHOLD_"
+#: [Hz] A row whose upper body frequency is above this is evaluated alone, not stacked: a bus
+#: body's modes are 1-2 Hz (wheel hop 10-15 Hz), so such a row is a non-physical extreme (mass
+#: 1e-300 kg: 1e152 Hz) on which CVODES fails, and in a stack it failed only after 46 s of
+#: retries (alone in ~0.1 s), holding up the whole chunk.
+MAX_FREQUENCY = 1000.0
 #: What a row may raise and be stored as failed: CVODES failures (RuntimeError), and float domain
 #: errors of extreme but allowed values (a ValueError or ArithmeticError of numpy or math).
 #: Anything else is a bug and stops the sweep.
@@ -88,6 +93,9 @@ class SweepProblem:
     options : SolverOptions
     speed : float or None
         [m/s] of every row when ``speed`` is not a column.
+    choices : tuple of (str, tuple of str, tuple)
+        The name parameters: ``(column, names, variants)``, a Route per name for ``road``, a Bus
+        per name for ``load_case``; a row holds the index of its name in that column.
     """
 
     bus: Bus
@@ -98,21 +106,78 @@ class SweepProblem:
     tail: float = 20.0
     options: SolverOptions = SolverOptions()
     speed: float | None = None
+    choices: tuple = ()
+
+    @property
+    def numeric(self) -> list:
+        """Positions of the columns that are numbers (not a ``road`` or ``load_case`` index)."""
+        named = {c for c, _, _ in self.choices}
+        return [j for j, name in enumerate(self.parameters) if name not in named]
+
+    def variant(self, key: tuple) -> "SweepProblem":
+        """The problem of one road and load case (``key``: an index per choice), numbers only."""
+        bus, routes = self.bus, self.routes
+        for (column, _, variants), index in zip(self.choices, key):
+            if column == "road":
+                routes = (variants[index],)
+            else:
+                bus = variants[index]
+        return dataclasses.replace(self, bus=bus, routes=routes, choices=(),
+                                   parameters=tuple(self.parameters[j] for j in self.numeric))
+
+    def groups(self, X: np.ndarray):
+        """``(variant problem, row positions)`` of the rows ``X`` by road and load case, in order."""
+        if not self.choices:
+            yield self, np.arange(X.shape[0])
+            return
+        where = [self.parameters.index(c) for c, _, _ in self.choices]
+        keys = X[:, where].astype(int)
+        for key in dict.fromkeys(map(tuple, keys)):
+            yield self.variant(key), np.flatnonzero((keys == key).all(axis=1))
 
     def payload(self) -> bytes:
-        """The problem pickled: what a worker receives (a few kB; the CasADi functions are rebuilt)."""
-        return pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL)
+        """The problem pickled: what a worker receives (a few kB; the CasADi functions are rebuilt).
+        A road profile holds a spline closure, which only cloudpickle (Dask's) pickles."""
+        try:
+            return pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL)
+        except (AttributeError, pickle.PicklingError):
+            return require("cloudpickle").dumps(self, protocol=pickle.HIGHEST_PROTOCOL)
 
     def describe(self) -> dict:
         """JSON-ready description for the store's manifest (the roads as a SHA-256 of their pickle)."""
         return {"bus": dataclasses.asdict(self.bus), "parameters": list(self.parameters),
                 "outputs": [c.label for c in self.criteria], "model": self.model, "tail": self.tail,
                 "options": dataclasses.asdict(self.options), "speed": self.speed,
-                "roads_sha256": hashlib.sha256(pickle.dumps(self.routes, protocol=4)).hexdigest()}
+                "roads_sha256": fingerprint(self.routes),
+                **({"choices": {c: list(names) for c, names, _ in self.choices},
+                    "choices_sha256": fingerprint(self.choices)} if self.choices else {})}
 
     def key(self) -> str:
         """SHA-256 of :meth:`describe`: the cache key of the built functions in every process."""
         return hashlib.sha256(json.dumps(self.describe(), sort_keys=True).encode()).hexdigest()
+
+
+def fingerprint(value) -> str:
+    """SHA-256 of a value's content: dataclasses by their declared fields (a road profile's derived
+    spline is not one), arrays by their bytes, numbers by ``repr``; the same in every process."""
+    digest = hashlib.sha256()
+
+    def feed(item) -> None:
+        if dataclasses.is_dataclass(item) and not isinstance(item, type):
+            digest.update(type(item).__qualname__.encode())
+            for f in dataclasses.fields(item):
+                feed(getattr(item, f.name))
+        elif isinstance(item, np.ndarray):
+            digest.update(repr((item.dtype.str, item.shape)).encode() + np.ascontiguousarray(item).tobytes())
+        elif isinstance(item, (tuple, list)):
+            digest.update(f"[{len(item)}".encode())
+            for element in item:
+                feed(element)
+        else:
+            digest.update(repr(item).encode())
+
+    feed(value)
+    return digest.hexdigest()
 
 
 _SAMPLERS: dict = {}
@@ -120,6 +185,8 @@ _SAMPLERS: dict = {}
 
 def sampler(problem: SweepProblem) -> CrossingSampler:
     """The problem's :class:`CrossingSampler`, built once per process (its CasADi functions too)."""
+    if problem.choices:  # the outputs of every variant are those of the first
+        return sampler(problem.variant((0,) * len(problem.choices)))
     key = problem.key()
     if key not in _SAMPLERS:
         _SAMPLERS[key] = CrossingSampler(problem.bus, list(problem.routes), problem.parameters, problem.criteria,
@@ -140,23 +207,49 @@ class ChunkResult:
 
 
 def evaluate_chunk(problem: SweepProblem, X: np.ndarray) -> ChunkResult:
-    """The outputs of the rows ``X (n, D)``; a row CVODES fails on is recorded, not raised."""
+    """The outputs of the rows ``X (n, D)``; a row CVODES fails on is recorded, not raised.
+
+    Rows are grouped by their road and load case (:attr:`SweepProblem.choices`); in a group the
+    ordinary rows are evaluated together (stacked); a row whose body frequency is beyond
+    :data:`MAX_FREQUENCY` [Hz], and every row of a batch that failed, alone.
+    """
     started, cpu = time.perf_counter(), time.process_time()
+    values, errors = np.full((X.shape[0], len(sampler(problem).outputs)), np.nan), [""] * X.shape[0]
+    for variant, rows in problem.groups(X):
+        values[rows], group_errors = _evaluate_rows(variant, X[np.ix_(rows, problem.numeric)])
+        for i, error in zip(rows, group_errors):
+            errors[i] = error
+    return ChunkResult(values, tuple(errors), time.perf_counter() - started, time.process_time() - cpu)
+
+
+def _evaluate_rows(problem: SweepProblem, X: np.ndarray) -> tuple[np.ndarray, list]:
+    """Values ``(n, K)`` (NaN where failed) and error texts of rows of one road and bus."""
     s = sampler(problem)
+    values, errors = np.full((X.shape[0], len(s.outputs)), np.nan), [""] * X.shape[0]
+    ordinary = np.flatnonzero(~_extreme(s, X))
     try:
-        values, errors = s.evaluate(X), ("",) * X.shape[0]
+        values[ordinary] = s.evaluate(X[ordinary])
+        alone = np.setdiff1d(np.arange(X.shape[0]), ordinary)
     except ROW_ERRORS:
         interrupt.check()
-        values, errors = np.full((X.shape[0], len(s.outputs)), np.nan), [""] * X.shape[0]
-        for i in range(X.shape[0]):
-            try:
-                values[i] = s.evaluate(X[i : i + 1])[0]
-            except ROW_ERRORS as err:
-                interrupt.check()
-                text = str(err).splitlines()[-1] if str(err) else ""
-                errors[i] = text if isinstance(err, RuntimeError) else f"{type(err).__name__}: {text}"
-        errors = tuple(errors)
-    return ChunkResult(values, errors, time.perf_counter() - started, time.process_time() - cpu)
+        alone = np.arange(X.shape[0])
+    for i in alone:
+        try:
+            values[i] = s.evaluate(X[i : i + 1])[0]
+        except ROW_ERRORS as err:
+            interrupt.check()
+            text = str(err).splitlines()[-1] if str(err) else ""
+            errors[i] = text if isinstance(err, RuntimeError) else f"{type(err).__name__}: {text}"
+    return values, errors
+
+
+def _extreme(s: CrossingSampler, X: np.ndarray) -> np.ndarray:
+    """Rows whose upper body frequency exceeds :data:`MAX_FREQUENCY` (or is not a number)."""
+    if X.shape[0] == 0:
+        return np.zeros(0, dtype=bool)
+    B, _ = s.columns(X)
+    upper = np.array([s.module.natural_frequencies(unpack(s.module, column))[-1] for column in B.T])
+    return ~(upper <= MAX_FREQUENCY)
 
 
 def run_task(payload: bytes, X: np.ndarray) -> ChunkResult:
@@ -276,10 +369,7 @@ def open_engine(workers: int | None = None, scheduler: str | None = None, timeou
             raise ParameterError(f"--scheduler {scheduler!r} cannot be reached within {timeout:g} s "
                                  f"({type(err).__name__}); start one with `dask scheduler`") from None
         with client:
-            engine = DaskEngine(client, f"scheduler {scheduler}")
-            if engine.warning:
-                print(f"busopt: warning: {engine.warning}", file=sys.stderr)
-            yield engine
+            yield DaskEngine(client, f"scheduler {scheduler}")
         return
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ParameterError(f"--workers = {workers!r} must be a whole number >= 1")
