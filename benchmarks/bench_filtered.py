@@ -28,6 +28,7 @@ Usage::
 
     python benchmarks/bench_filtered.py             # a few minutes
     python benchmarks/bench_filtered.py --quick --json
+    python benchmarks/bench_filtered.py --case sobol   # one case (1000 Sobol samples)
 """
 
 from __future__ import annotations
@@ -66,6 +67,8 @@ CRITERIA = (ComfortCriterion("mtvv", 0.63), ComfortCriterion("peak_weighted", 0.
 IN_MODEL_SCAN_RELTOL = {**batch.SPEED_SCAN_RELTOL, "vdv": 1e-6, "peak_weighted": 1e-6, "mtvv": 1e-6}
 #: The hump table's humps (``--quick``: the first): a round-top, a table, a sinusoidal hump.
 HUMPS = ("uk-round-top-75", "uk-table-75-1in10", "be-sinusoidal-120")
+#: The cases, in the order they run (``--case`` picks some).
+CASES = ("speed_limit", "design_scan", "sobol", "hump_table")
 GOAL = "one speed limit <= 0.1 s (issue 14), <= 20 ms (issue 19)"
 
 
@@ -160,27 +163,35 @@ def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="one repeat, 64 Sobol samples (for the tests)")
     parser.add_argument("--json", action="store_true", help="print the results as JSON instead of the summary")
+    parser.add_argument("--case", action="append", choices=CASES, help="run only this case (repeatable)")
     args = parser.parse_args(argv)
     repeats = 1 if args.quick else 3
-    result = {"goal": GOAL, "speed_limit": speed_limit_case(repeats), "design_scan": design_scan_case(repeats),
-              "sobol": sobol_case(64 if args.quick else 1000, 1),
-              "hump_table": hump_table_case(HUMPS[:1] if args.quick else HUMPS)}
+    cases = {"speed_limit": lambda: speed_limit_case(repeats), "design_scan": lambda: design_scan_case(repeats),
+             "sobol": lambda: sobol_case(64 if args.quick else 1000, 1),
+             "hump_table": lambda: hump_table_case(HUMPS[:1] if args.quick else HUMPS)}
+    result = {"goal": GOAL, **{name: run() for name, run in cases.items() if name in (args.case or CASES)}}
     if args.json:
         print(json.dumps(result, indent=2))
     else:
-        for row in result["speed_limit"]:
-            print(f"speed limit {row['model']:9s} {row['criterion']:28s} filtered {row['filtered']['median_s']:.3f} s, "
-                  f"in-model {row['in_model']['median_s']:.3f} s ({row['ratio']:.1f}x); limits "
-                  f"{row['limit_filtered']:.4f} / {row['limit_in_model']:.4f} m/s")
+        _print(result)
+    return result
+
+
+def _print(result: dict) -> None:
+    for row in result.get("speed_limit", ()):
+        print(f"speed limit {row['model']:9s} {row['criterion']:28s} filtered {row['filtered']['median_s']:.3f} s, "
+              f"in-model {row['in_model']['median_s']:.3f} s ({row['ratio']:.1f}x); limits "
+              f"{row['limit_filtered']:.4f} / {row['limit_in_model']:.4f} m/s")
+    if "hump_table" in result:
         r = result["hump_table"]
         print(f"hump table ({r['limits']} limits, halfcar4): filtered {r['filtered']['median_s']:.1f} s, in-model "
               f"{r['in_model']['median_s']:.1f} s ({r['ratio']:.1f}x), limits within {r['worst_limit_difference']:.1e} m/s")
-        for name in ("design_scan", "sobol"):
-            r = result[name]
-            print(f"{name}: filtered {r['filtered']['median_s']:.2f} s, in-model {r['in_model']['median_s']:.2f} s "
-                  f"({r['ratio']:.1f}x)" + (f", worst difference {r['worst_relative_difference']:.1e}" if name == "sobol" else ""))
-    return result
-
+    for name in ("design_scan", "sobol"):
+        if name not in result:
+            continue
+        r = result[name]
+        print(f"{name}: filtered {r['filtered']['median_s']:.2f} s, in-model {r['in_model']['median_s']:.2f} s "
+              f"({r['ratio']:.1f}x)" + (f", worst difference {r['worst_relative_difference']:.1e}" if name == "sobol" else ""))
 
 if __name__ == "__main__":
     main()

@@ -48,7 +48,7 @@ for _p in (ROOT, ROOT / "benchmarks"):
 import numpy as np  # noqa: E402
 
 from baseline import time_interleaved  # noqa: E402
-from busopt import batch, speed_limit  # noqa: E402
+from busopt import band_edges, batch, speed_limit  # noqa: E402
 from busopt.bus import Bus  # noqa: E402
 from busopt.comfort import ComfortCriterion  # noqa: E402
 from busopt.road import CosineSection, Hump, Route  # noqa: E402
@@ -70,13 +70,13 @@ def _call(bus, route, limit):
 
 
 def _regula_falsi(bus, route, limit):
-    """``_call`` with the interpolated estimates switched off (their fallback is regula falsi)."""
-    interpolated = speed_limit._interpolated_root
-    speed_limit._interpolated_root = lambda points, a, b, fallback: fallback
+    """``_call`` with the interpolated estimates switched off (``_trials`` falls back on regula falsi)."""
+    interpolated = band_edges._first_root
+    band_edges._first_root = lambda lo, hi, ends, extra: None
     try:
         return _call(bus, route, limit)
     finally:
-        speed_limit._interpolated_root = interpolated
+        band_edges._first_root = interpolated
 
 
 def breakdown(bus, route, limit) -> list:

@@ -15,9 +15,10 @@ Method
    grid (:data:`SPEED_SCAN_RELTOL`), and the speeds within 1 % of the threshold are evaluated again
    at the run's tolerances.
 2. Root finding on every sign change of ``C(v) - limit`` between neighbouring scan speeds, by a
-   bracketing method (Illinois regula falsi, with a bisection step whenever two steps did not halve
-   the bracket), all brackets advanced together in one mapped call per step, until each bracket is
-   at most ``tolerance`` wide.
+   bracketing method (:mod:`busopt.band_edges`: each step evaluates a pair of speeds 0.9
+   ``tolerance`` apart around an estimate interpolated seat by seat and load case by load case,
+   safeguarded by Illinois regula falsi and bisection), all brackets advanced together in one
+   mapped call per step, until each bracket is at most ``tolerance`` wide.
 3. Every band edge is reported as the *admissible* end of its final bracket: a reported band lies
    inside the comfortable set, and the true edge is less than ``tolerance`` beyond it.
 
@@ -48,6 +49,7 @@ from .batch import (  # noqa: F401  (the engine's batch names, importable from h
     scan_options,
     thread_order,
 )
+from .band_edges import refine_crossings
 from .bus import ParameterError
 from .comfort import ComfortCriterion
 from .models import contact_length, parameter_vector
@@ -93,134 +95,48 @@ def road_names(routes) -> list[str]:
 _ACCELERATION_ROWS = ("ddz_front", "ddz_rear", "jerk_front", "jerk_rear")
 
 
-def _criterion(crossing: Crossing, buses: list, seats, speeds, metric: str = "peak") -> np.ndarray:
-    """C(v): the largest metric over seats and load cases, at each speed (peaks refined)."""
+def _components(crossing: Crossing, buses: list, seats, speeds, metric: str = "peak") -> np.ndarray:
+    """The metric of every load case and seat that can be the largest, ``(component, speed)``
+    (peaks refined): their maximum is C(v), and each is smoother in ``v`` than C, which has a kink
+    wherever the largest changes hands (the root finding interpolates them one by one)."""
     speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
-    out = np.zeros(speeds.size)
     if metric != "peak":
-        for bus_vector in buses:
-            out = np.maximum(out, np.max(crossing.comfort(bus_vector, speeds, seats, metric), axis=0))
-        return out
+        return np.concatenate([crossing.comfort(bus_vector, speeds, seats, metric) for bus_vector in buses])
     t = crossing.times(speeds)
     # A seat's acceleration, and its Hermite interpolant, are linear in the seat position: |a| is
     # convex in it, so the largest peak over the seats is at the front-most or the rear-most one.
     extremes = sorted({min(seats), max(seats)})
+    out = []
     for bus_vector in buses:
         Y = crossing.evaluate(bus_vector, speeds, _ACCELERATION_ROWS)
         for x_seat in extremes:
             acc, jerk = crossing.seat_motion(Y, x_seat)
-            out = np.maximum(out, hermite_peak(t, acc, jerk, crossing.runs))
-    return out
+            out.append(hermite_peak(t, acc, jerk, crossing.runs))
+    return np.stack(out)
+
+
+def _criterion(crossing: Crossing, buses: list, seats, speeds, metric: str = "peak") -> np.ndarray:
+    """C(v): the largest metric over seats and load cases, at each speed (peaks refined)."""
+    return np.max(_components(crossing, buses, seats, speeds, metric), axis=0)
 
 
 def _scan_criterion(crossing: Crossing, buses: list, seats, speeds, metric: str, progress=None) -> np.ndarray:
-    """:func:`_criterion` over a scan, in blocks of at most :data:`SCAN_BLOCK` speeds and
+    """:func:`_components` over a scan, in blocks of at most :data:`SCAN_BLOCK` speeds and
     :data:`BLOCK_SAMPLES` samples; after :data:`PROGRESS_AFTER` s each block reports its progress."""
     block = max(1, min(SCAN_BLOCK, BLOCK_SAMPLES // crossing.n_samples))
     if speeds.size <= block:
-        return _criterion(crossing, buses, seats, speeds, metric)
+        return _components(crossing, buses, seats, speeds, metric)
     block = math.ceil(speeds.size / math.ceil(speeds.size / block))  # equal blocks: one batch size
     started = time.perf_counter()
-    out = np.empty(speeds.size)
+    out = []
     for i in range(0, speeds.size, block):
         j = min(i + block, speeds.size)
-        out[i:j] = _criterion(crossing, buses, seats, speeds[i:j], metric)
+        out.append(_components(crossing, buses, seats, speeds[i:j], metric))
         elapsed = time.perf_counter() - started
         if progress is not None and elapsed > PROGRESS_AFTER and j < speeds.size:
             progress(f"speed-limit {crossing.name}: scanned {j:,}/{speeds.size:,} speeds "
                      f"(up to {speeds[j - 1]:g} m/s) in {elapsed:.1f} s")
-    return out
-
-
-def _interpolated_root(points, a: float, b: float, fallback: float) -> float:
-    """The root in ``[a, b]`` of the polynomial through ``points`` ((v, f) pairs, 2 to 4 of them,
-    distinct v) nearest ``fallback``; ``fallback`` when it has none there."""
-    v = np.array([p[0] for p in points])
-    f = np.array([p[1] for p in points])
-    centre, scale = 0.5 * (a + b), max(np.ptp(v), 1e-300)
-    with np.errstate(all="ignore"):
-        coefficients = np.polyfit((v - centre) / scale, f, v.size - 1)
-        roots = centre + scale * np.roots(coefficients)
-    real = roots[np.isfinite(roots) & (np.abs(roots.imag) <= 1e-9 * scale)].real
-    inside = real[(real >= a) & (real <= b)]
-    return float(inside[np.argmin(np.abs(inside - fallback))]) if inside.size else fallback
-
-
-def _trials(lo, hi, f_lo, f_hi, true, extra, bisect) -> np.ndarray:
-    """The next estimate of every bracket's crossing: the root inside it of the polynomial through
-    its ends (their values ``true``) and its ``extra`` points (the other point of its last pair, or
-    the scan's values beside it), else the regula-falsi estimate on the Illinois-weighted ``f_lo``,
-    ``f_hi``; the midpoint where ``bisect``."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        secant = lo - f_lo * (hi - lo) / (f_hi - f_lo)
-    out = np.where(np.isfinite(secant), secant, 0.5 * (lo + hi))
-    for i in range(lo.size):
-        if bisect[i]:
-            out[i] = 0.5 * (lo[i] + hi[i])
-        elif extra[i]:
-            points = [(lo[i], true[0][i]), (hi[i], true[1][i])] + [p for p in extra[i] if p[0] not in (lo[i], hi[i])]
-            out[i] = _interpolated_root(points, min(lo[i], hi[i]), max(lo[i], hi[i]), out[i])
-    return out
-
-
-def _refine_crossings(fun, lo, hi, f_lo, f_hi, tolerance: float, max_iterations: int, extra=None):
-    """Shrink brackets ``[lo, hi]`` (``fun <= 0`` at ``lo``, ``> 0`` at ``hi``, either order) to
-    ``tolerance``, all together.
-
-    Each step estimates the crossing of every open bracket (:func:`_trials`: the root of the
-    polynomial through the bracket's ends and the points beside them, ``extra`` (a sequence of
-    (v, f) pairs per bracket, e.g. the scan's neighbours) on the first step and the other point of
-    the last pair after it; regula falsi, Illinois-modified, where it has no root inside; bisection
-    where two steps did not halve the bracket) and evaluates a *pair* of points 0.9 ``tolerance``
-    apart centred on it, all pairs in one mapped call. When the estimate is within 0.45
-    ``tolerance`` of the crossing the pair straddles it and the bracket is closed in that step; on
-    two threads a pair costs about one evaluation. A pair that falls on one side gives the local
-    slope, so the next estimate is nearly exact. Whatever the estimates, the bracket only shrinks
-    around a sign change of ``fun``: they change the number of steps, not the result's guarantee.
-
-    Returns the admissible ends, the inadmissible ends and the number of batched evaluations.
-    """
-    lo, hi = np.array(lo, float), np.array(hi, float)
-    f_lo, f_hi = np.array(f_lo, float), np.array(f_hi, float)
-    true = [f_lo.copy(), f_hi.copy()]  # the values at lo and hi (f_lo, f_hi are Illinois-weighted)
-    extra = [tuple(e) for e in extra] if extra is not None else [()] * lo.size
-    moved = np.zeros(lo.size, int)  # +1: the admissible end moved last, -1: the other end
-    width_before = np.full(lo.size, np.inf)
-    half = 0.45 * tolerance
-    calls = 0
-    for it in range(max_iterations):
-        width = np.abs(hi - lo)
-        active = width > tolerance
-        if not active.any():
-            break
-        bisect = np.zeros(lo.size, bool)
-        if it % 2 == 0:
-            bisect, width_before = width > 0.5 * width_before, width.copy()
-        trial = _trials(lo, hi, f_lo, f_hi, true, extra, bisect)
-        # Centre the pair at least tolerance/2 inside the bracket: both points lie strictly inside.
-        a, b = np.minimum(lo, hi), np.maximum(lo, hi)
-        centre = np.clip(trial, a + 0.5 * tolerance, b - 0.5 * tolerance)
-        idx = np.flatnonzero(active)
-        toward_hi = np.sign(hi - lo)[idx]  # the pair ordered from the admissible end
-        near, far = centre[idx] - half * toward_hi, centre[idx] + half * toward_hi
-        values = fun(np.concatenate([near, far]))
-        calls += 1
-        for j, i in enumerate(idx):
-            f_near, f_far = values[j], values[j + idx.size]
-            if f_near > 0:  # the crossing lies between lo and the near point: hi moves
-                hi[i], f_hi[i], true[1][i], extra[i] = near[j], f_near, f_near, ((far[j], f_far),)
-                if moved[i] == -1:
-                    f_lo[i] *= 0.5
-                moved[i] = -1
-            elif f_far > 0:  # between the two points: closed
-                lo[i], f_lo[i], hi[i], f_hi[i] = near[j], f_near, far[j], f_far
-                moved[i] = 0
-            else:  # beyond the far point: lo moves
-                lo[i], f_lo[i], true[0][i], extra[i] = far[j], f_far, f_far, ((near[j], f_near),)
-                if moved[i] == +1:
-                    f_hi[i] *= 0.5
-                moved[i] = +1
-    return lo, hi, calls
+    return np.concatenate(out, axis=1)
 
 
 def comfort_bands(crossing: Crossing, buses: list, seats, settings: SpeedLimitSettings, limit: float,
@@ -250,7 +166,8 @@ def comfort_bands(crossing: Crossing, buses: list, seats, settings: SpeedLimitSe
     """
     check_scan_size(settings)
     speeds = settings.scan_speeds
-    crit, evaluations = _scan_checked(crossing, buses, seats, speeds, limit, metric, progress)
+    components, evaluations = _scan_checked(crossing, buses, seats, speeds, limit, metric, progress)
+    crit = components.max(axis=0)
     ok = crit <= limit
     change = np.flatnonzero(ok[:-1] != ok[1:])
     edges, steps = np.empty(0), 0
@@ -258,9 +175,9 @@ def comfort_bands(crossing: Crossing, buses: list, seats, settings: SpeedLimitSe
         def fun(v):
             nonlocal evaluations
             evaluations += v.size * len(buses)
-            return _criterion(crossing, buses, seats, v, metric) - limit
+            return _components(crossing, buses, seats, v, metric) - limit
 
-        edges, steps = _band_edges(fun, speeds, crit, limit, ok, change, settings)
+        edges, steps = _band_edges(fun, speeds, components - limit, ok, change, settings)
     bands = _bands(speeds, ok, change, edges)
     recommended = bands[0][1] if ok[0] else None
     if recommended is None:
@@ -281,27 +198,31 @@ def comfort_bands(crossing: Crossing, buses: list, seats, settings: SpeedLimitSe
 
 
 def _scan_checked(crossing: Crossing, buses: list, seats, speeds, limit: float, metric: str, progress):
-    """The criterion on the scan speeds, and the crossings simulated for it. The scan only decides
-    on which side of the threshold each speed lies: it runs at looser tolerances, and the speeds
-    within 1 % of the threshold are evaluated again at the run's."""
-    crit = _scan_criterion(crossing.scan_version(metric), buses, seats, speeds, metric, progress)
-    close = np.flatnonzero(np.abs(crit - limit) <= 0.01 * limit)
+    """The criterion's components (:func:`_components`) on the scan speeds, and the crossings
+    simulated for them. The scan only decides on which side of the threshold each speed lies: it
+    runs at looser tolerances, and the speeds within 1 % of the threshold are evaluated again at
+    the run's."""
+    components = _scan_criterion(crossing.scan_version(metric), buses, seats, speeds, metric, progress)
+    close = np.flatnonzero(np.abs(components.max(axis=0) - limit) <= 0.01 * limit)
     if close.size:
-        crit[close] = _criterion(crossing, buses, seats, speeds[close], metric)
-    return crit, (speeds.size + close.size) * len(buses)
+        components[:, close] = _components(crossing, buses, seats, speeds[close], metric)
+    return components, (speeds.size + close.size) * len(buses)
 
 
-def _band_edges(fun, speeds, crit, limit: float, ok, change, settings: SpeedLimitSettings):
-    """The admissible end of every bracket of a sign change ``change`` of ``crit - limit``, refined
-    to ``settings.tolerance`` [m/s], and the batched root-finding steps taken."""
+def _band_edges(fun, speeds, excess, ok, change, settings: SpeedLimitSettings):
+    """The admissible end of every bracket of a sign change ``change`` of the criterion over the
+    threshold (its components ``excess``, ``(component, speed)``), refined to
+    ``settings.tolerance`` [m/s], and the batched root-finding steps taken."""
     # Each bracket as (admissible end, inadmissible end).
-    lo = np.where(ok[change], speeds[change], speeds[change + 1])
-    hi = np.where(ok[change], speeds[change + 1], speeds[change])
-    f_lo = np.where(ok[change], crit[change], crit[change + 1]) - limit
-    f_hi = np.where(ok[change], crit[change + 1], crit[change]) - limit
-    # The scan's values beside each bracket: with its ends, a cubic whose root is the first estimate.
-    extra = [tuple((speeds[k], crit[k] - limit) for k in (c - 1, c + 2) if 0 <= k < speeds.size) for c in change]
-    edges, _, steps = _refine_crossings(fun, lo, hi, f_lo, f_hi, settings.tolerance, settings.max_iterations, extra)
+    first, second = change, change + 1
+    lo = np.where(ok[change], speeds[first], speeds[second])
+    hi = np.where(ok[change], speeds[second], speeds[first])
+    f_lo = np.where(ok[change], excess[:, first], excess[:, second])
+    f_hi = np.where(ok[change], excess[:, second], excess[:, first])
+    # The scan's values beside each bracket: with its ends, a cubic per component, whose first
+    # root from the admissible end is the first estimate.
+    extra = [[(speeds[k], excess[:, k]) for k in (c - 1, c + 2) if 0 <= k < speeds.size] for c in change]
+    edges, _, steps = refine_crossings(fun, lo, hi, f_lo, f_hi, settings.tolerance, settings.max_iterations, extra)
     return edges, steps
 
 
@@ -333,8 +254,9 @@ def _criterion_seats(bus, seats) -> tuple:
     return tuple(seats)
 
 
-METHOD = ("batch scan of the refined peak, then Illinois regula falsi (bisection-safeguarded) on each "
-          "crossing; band edges are the admissible ends of brackets at most `tolerance` wide")
+METHOD = ("batch scan of the refined peak, then bracketed root finding on each crossing (pairs of speeds around "
+          "estimates interpolated per seat and load case, safeguarded by Illinois regula falsi and bisection); "
+          "band edges are the admissible ends of brackets at most `tolerance` wide")
 
 
 @dataclass(frozen=True, eq=False)  # arrays inside: compared by identity

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from busopt.band_edges import refine_crossings
 from busopt.batch import chunk_size
 from busopt.bus import Bus, ParameterError
 from busopt.comfort import ComfortCriterion
@@ -19,7 +20,6 @@ from busopt.speed_limit import (
     Crossing,
     SpeedLimitSettings,
     _criterion,
-    _refine_crossings,
     comfort_bands,
     speed_limits,
 )
@@ -116,11 +116,28 @@ def test_bracket_refinement_closes_each_bracket_to_the_tolerance():
     fun = lambda v: 0.3 - np.cos(v)  # noqa: E731  (<= 0 where cos(v) >= 0.3: admissible)
     lo = np.array([1.0, 5.3, 7.0])  # admissible ends
     hi = np.array([1.5, 4.9, 7.6])  # inadmissible ends
-    edges, outside, steps = _refine_crossings(fun, lo, hi, fun(lo), fun(hi), 1e-3, 60)
+    edges, outside, steps = refine_crossings(fun, lo, hi, fun(lo), fun(hi), 1e-3, 60)
     assert np.all(fun(edges) <= 0) and np.all(fun(outside) > 0)
     assert np.all(np.abs(outside - edges) <= 1e-3)
     assert np.all(np.abs(np.sort(edges) - true) <= 1e-3)
     assert steps <= 4  # the pair straddles the crossing once the secant is within 0.45 tol
+
+
+def test_refinement_interpolates_the_components_of_the_maximum():
+    # C = max(c1, c2): c2 is the largest at the admissible end, c1 (linear, root 1.37) takes over
+    # at 1.2457 inside the bracket, a kink that misleads regula falsi on C (estimate 1.195).
+    # Interpolated component by component, the first estimate is the crossing: closed in one step.
+    comps = lambda v: np.array([0.6 * (np.asarray(v) - 1.37), 0.05 - 0.1 * np.asarray(v)])  # noqa: E731
+    lo, hi = np.array([1.0]), np.array([1.5])
+    edges, outside, steps = refine_crossings(comps, lo, hi, comps(lo), comps(hi), 1e-3, 60)
+    assert steps == 1 and edges[0] <= 1.37 < outside[0] and outside[0] - edges[0] <= 1e-3
+    largest = lambda v: comps(v).max(axis=0)  # noqa: E731  (the maximum alone: more steps, same edge)
+    edges_max, outside_max, steps_max = refine_crossings(largest, lo, hi, largest(lo), largest(hi), 1e-3, 60)
+    assert steps_max > 1 and edges_max[0] <= 1.37 < outside_max[0] and outside_max[0] - edges_max[0] <= 1e-3
+    # A cubic through the scan's neighbours (extra) too: the same edge whatever they are.
+    extra = [[(0.75, comps([0.75])[:, 0]), (1.75, comps([1.75])[:, 0] + 0.3)]]  # a wrong neighbour
+    edges_x, outside_x, _ = refine_crossings(comps, lo, hi, comps(lo), comps(hi), 1e-3, 60, extra)
+    assert edges_x[0] <= 1.37 < outside_x[0] and outside_x[0] - edges_x[0] <= 1e-3
 
 
 def test_recommended_limit_against_a_dense_brute_force_scan():
