@@ -34,6 +34,9 @@ bench: $(VENV)/.installed
 	$(PY) benchmarks/bench_sensitivity_global.py
 	$(PY) benchmarks/bench_ride.py
 	$(PY) benchmarks/bench_filtered.py
+	$(PY) benchmarks/bench_filtered_work_precision.py --plot runs/bench/work_precision_filtered.png
+	$(PY) benchmarks/bench_speed_limit.py
+	$(PY) benchmarks/bench_sobol_stacked.py
 	$(PY) benchmarks/bench_sweep.py
 
 # Mutation testing (slow, not in CI): cosmic-ray mutates the module in mutation.toml one change at a

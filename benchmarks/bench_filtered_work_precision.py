@@ -127,6 +127,7 @@ def plot(result: dict, path: str) -> None:
     axes[0].legend()
     fig.suptitle(f"filtered peak |a_w|, {result['crossings']} crossings 3-20 m/s, city bus over a 75 mm table")
     fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
 
 

@@ -122,7 +122,8 @@ def case(name: str, repeats: int) -> dict:
     cpu0 = time.process_time()
     for _ in range(repeats):
         _call(bus, route, limit)
-    out = {"cpu_ms_current": 1e3 * (time.process_time() - cpu0) / repeats, "tolerance": SpeedLimitSettings().tolerance}
+    out = {"cpu_ms_current": 1e3 * (time.process_time() - cpu0) / repeats, "tolerance": SpeedLimitSettings().tolerance,
+           "threshold": limit}
     edge = brute_edge(bus, route, limit, found["current"].roads[0].recommended_limit)
     out["brute_force_edge"] = edge
     for method, result in found.items():
