@@ -48,7 +48,7 @@ for _p in (ROOT, ROOT / "benchmarks"):
 import numpy as np  # noqa: E402
 
 from baseline import time_interleaved  # noqa: E402
-from busopt import batch, speed_limit  # noqa: E402
+from busopt import band_edges, batch, speed_limit  # noqa: E402
 from busopt.bus import Bus  # noqa: E402
 from busopt.comfort import ComfortCriterion  # noqa: E402
 from busopt.road import CosineSection, Hump, Route  # noqa: E402
@@ -70,13 +70,13 @@ def _call(bus, route, limit):
 
 
 def _regula_falsi(bus, route, limit):
-    """``_call`` with the interpolated estimates switched off (their fallback is regula falsi)."""
-    interpolated = speed_limit._interpolated_root
-    speed_limit._interpolated_root = lambda points, a, b, fallback: fallback
+    """``_call`` with the interpolated estimates switched off (``_trials`` falls back on regula falsi)."""
+    interpolated = band_edges._first_root
+    band_edges._first_root = lambda lo, hi, ends, extra: None
     try:
         return _call(bus, route, limit)
     finally:
-        speed_limit._interpolated_root = interpolated
+        band_edges._first_root = interpolated
 
 
 def breakdown(bus, route, limit) -> list:
@@ -122,7 +122,8 @@ def case(name: str, repeats: int) -> dict:
     cpu0 = time.process_time()
     for _ in range(repeats):
         _call(bus, route, limit)
-    out = {"cpu_ms_current": 1e3 * (time.process_time() - cpu0) / repeats, "tolerance": SpeedLimitSettings().tolerance}
+    out = {"cpu_ms_current": 1e3 * (time.process_time() - cpu0) / repeats, "tolerance": SpeedLimitSettings().tolerance,
+           "threshold": limit}
     edge = brute_edge(bus, route, limit, found["current"].roads[0].recommended_limit)
     out["brute_force_edge"] = edge
     for method, result in found.items():
