@@ -180,9 +180,10 @@ def test_no_comfortable_speed_is_a_result_written_in_full(tmp_path):
 def test_the_command_line_starts_without_the_heavy_optional_imports():
     """Every CLI test and every user's command pays the start-up: importing the CLI must not pull
     in scipy.optimize (~1 s: it once came in through busopt.ride's brentq and cost 1.2 of 2.3 s),
-    matplotlib, dask or pyarrow; they are imported where they are used."""
-    code = ("import sys, busopt.cli; "
-            "print(sorted({m.split('.')[0] for m in sys.modules} & {'scipy', 'matplotlib', 'dask', 'pyarrow'}))")
+    matplotlib, or the sweep's dask, pandas, pyarrow and tqdm (the `cluster` extra); each is imported
+    where it is used."""
+    heavy = "{'scipy', 'matplotlib', 'dask', 'distributed', 'pyarrow', 'pandas', 'tqdm'}"
+    code = f"import sys, busopt.cli; print(sorted({{m.split('.')[0] for m in sys.modules}} & {heavy}))"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
                           env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])})
     assert proc.returncode == 0, proc.stderr
