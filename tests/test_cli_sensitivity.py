@@ -9,7 +9,7 @@ import re
 import pytest
 
 from tests.busopt_exe import run_busopt
-from tests.test_figures import png_info, rendered_image_sizes
+from tests.report_files import png_info, rendered_image_sizes
 
 CONFIG = """\
 [bus]

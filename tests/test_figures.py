@@ -9,12 +9,6 @@ crossing figures, from an in-process simulation.
 from __future__ import annotations
 
 import json
-import re
-import shutil
-import struct
-import subprocess
-import time
-import zlib
 from pathlib import Path
 
 import numpy as np
@@ -29,36 +23,9 @@ from busopt.plotting_design import draw_histories, draw_landscape, draw_speed_li
 from busopt.road import Bump, Hump, Route
 from busopt.simulate import simulate
 from tests.busopt_exe import run_busopt
+from tests.report_files import png_info
 
 # -- helpers ----------------------------------------------------------------------------------------
-
-
-def png_info(path: Path) -> dict:
-    """Width, height [px], resolution [dots per inch, from pHYs] and text chunks of a PNG file."""
-    data = Path(path).read_bytes()
-    assert data[:8] == b"\x89PNG\r\n\x1a\n", path
-    info = {"text": {}}
-    pos = 8
-    while pos < len(data):
-        (length,) = struct.unpack(">I", data[pos:pos + 4])
-        kind, body = data[pos + 4:pos + 8], data[pos + 8:pos + 8 + length]
-        if kind == b"IHDR":
-            info["width"], info["height"] = struct.unpack(">II", body[:8])
-        elif kind == b"pHYs":
-            per_x, _, unit = struct.unpack(">IIB", body)
-            assert unit == 1, "pHYs in pixels per metre"
-            info["dpi"] = per_x * 0.0254
-        elif kind == b"tEXt":
-            key, _, value = body.partition(b"\0")
-            info["text"][key.decode("latin-1")] = value.decode("latin-1")
-        elif kind == b"iTXt":
-            key, _, rest = body.partition(b"\0")
-            compressed, rest = rest[0], rest[2:]
-            _, _, rest = rest.partition(b"\0")  # language tag
-            _, _, value = rest.partition(b"\0")  # translated keyword
-            info["text"][key.decode("latin-1")] = (zlib.decompress(value) if compressed else value).decode("utf-8")
-        pos += 12 + length
-    return info
 
 
 def texts_of(fig: Figure) -> list[str]:
@@ -139,15 +106,15 @@ def test_save_figure_raises_a_small_figure_to_the_legibility_floor(tmp_path):
     assert info["text"]["Title"] == "tiny"
 
 
-def test_every_cli_figure_is_at_least_the_floor(tmp_path, paper_fast):
-    """Each command's PNGs at their saved size: >= MIN_WIDTH_PX wide, >= MIN_DPI (the fast paper
-    study's were 384 x 252 px at 60 dpi)."""
+def test_every_cli_figure_is_at_least_the_floor(tmp_path):
+    """Each command's PNGs at their saved size: >= MIN_WIDTH_PX wide, >= MIN_DPI (the paper
+    study's, checked in tests/test_study_paper.py, were 384 x 252 px at 60 dpi)."""
     (tmp_path / "multi.toml").write_text(MULTI_FEATURE_TOML)
     _run_ok("simulate", "multi.toml", "--out", "sim", cwd=tmp_path)
     _run_ok("comfort", "--out", "comfort", cwd=tmp_path)
     _run_ok("loads", "--out", "loads", cwd=tmp_path)
-    pngs = sorted(tmp_path.glob("*/*.png")) + sorted(paper_fast.glob("*.png"))
-    assert len(pngs) >= 10 + 12
+    pngs = sorted(tmp_path.glob("*/*.png"))
+    assert len(pngs) >= 10
     for png in pngs:
         info = png_info(png)
         assert info["width"] >= MIN_WIDTH_PX and info["dpi"] >= MIN_DPI - 0.01, (png.name, info)
@@ -365,68 +332,3 @@ def test_phase_window_figure_breaks_lines_between_separate_runs(multi_feature_cr
     mask[:5] = mask[-5:] = True
     x, y = _broken(res, mask, res.points["front_axle"].acceleration)
     assert np.isnan(x).sum() == 1 and x.size == 11
-
-
-# -- item 21: report.html stands alone in a real browser ------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def paper_fast(tmp_path_factory) -> Path:
-    """``busopt study paper --fast`` once for this module (about 30-50 s on two busy cores)."""
-    folder = tmp_path_factory.mktemp("paper")
-    start = time.perf_counter()
-    _run_ok("study", "paper", "--fast", "--out", "out", cwd=folder)
-    print(f"busopt study paper --fast: {time.perf_counter() - start:.1f} s")
-    return folder / "out"
-
-
-def chromium_binary() -> str:
-    """The headless browser of the report test; its absence is a failure, not a skip."""
-    for name in ("chromium", "chromium-browser"):
-        found = shutil.which(name)
-        if found:
-            return found
-    pytest.fail("no chromium or chromium-browser on PATH: the report.html test needs a real headless browser "
-                "(Debian: apt-get install -y chromium; .ci/run installs it)")
-
-
-#: Appended to a copy of the report: on load, writes each image's natural size into the DOM.
-_SIZE_SCRIPT = (
-    '<script>window.addEventListener("load", function () {'
-    ' var sizes = []; for (const img of document.images) { sizes.push(img.naturalWidth + "x" + img.naturalHeight); }'
-    ' var pre = document.createElement("pre"); pre.id = "image-sizes"; pre.textContent = sizes.join(" ");'
-    " document.body.appendChild(pre); });</script>"
-)
-
-
-def rendered_image_sizes(html_file: Path, profile: Path) -> list[tuple[int, int]]:
-    """Natural (width, height) of every image of ``html_file`` as headless Chromium loads it."""
-    page = html_file.with_name("probe_" + html_file.name)
-    page.write_text(html_file.read_text().replace("</body>", _SIZE_SCRIPT + "</body>"))
-    proc = subprocess.run([chromium_binary(), "--headless", "--disable-gpu", "--no-sandbox", f"--user-data-dir={profile}",
-                           "--virtual-time-budget=20000", "--dump-dom", page.as_uri()],
-                          capture_output=True, text=True, timeout=180, stdin=subprocess.DEVNULL)
-    match = re.search(r'<pre id="image-sizes">([^<]*)</pre>', proc.stdout)
-    assert match, f"chromium did not run the probe (exit {proc.returncode}): {proc.stderr[-2000:]}"
-    return [tuple(int(n) for n in size.split("x")) for size in match.group(1).split()]
-
-
-def test_report_html_has_no_links_to_files(paper_fast):
-    html = (paper_fast / "report.html").read_text()
-    sources = re.findall(r'\bsrc="([^"]*)"', html)
-    assert len(sources) >= 10
-    assert all(src.startswith("data:image/png;base64,") for src in sources)
-    assert not re.findall(r'\bhref="(?!#)([^"]*)"', html)
-
-
-def test_report_html_moved_alone_renders_every_image(paper_fast, tmp_path):
-    alone = tmp_path / "elsewhere"
-    alone.mkdir()
-    shutil.copy(paper_fast / "report.html", alone / "report.html")
-    sizes = rendered_image_sizes(alone / "report.html", tmp_path / "profile")
-    figures = json.loads((paper_fast / "tables.json").read_text())["figures"]
-    assert len(sizes) >= len(figures) >= 10
-    assert all(w > 0 and h > 0 for w, h in sizes), sizes
-    # Each embedded image is one of the study's PNGs at its full size.
-    pngs = {(i["width"], i["height"]) for i in (png_info(paper_fast / n) for n in figures.values())}
-    assert set(sizes) <= pngs

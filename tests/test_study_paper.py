@@ -8,6 +8,7 @@ import dataclasses
 import json
 import math
 import re
+import shutil
 from pathlib import Path
 
 import casadi as ca
@@ -15,12 +16,14 @@ import numpy as np
 import pytest
 
 from busopt.bus import Bus
+from busopt.plotting import MIN_DPI, MIN_WIDTH_PX
 from busopt_studies.paper.closed_form import paper_closed_form, paper_closed_form_condition
 from busopt.simulate import SolverOptions, crossing_inputs, plan_phases, simulate
 from busopt_studies.paper import run_paper_study
 from busopt_studies.paper.fit import FitSpec, SAMPLE_ROWS, fit, sample_function, symbolic_road_vector, verify
 from busopt_studies.paper.models import RoadParameters, model_peaks, net_acceleration_series
 from busopt_studies.paper.values import PAPER_VALUES_PATH, paper_values, table_entries
+from tests.report_files import png_info, rendered_image_sizes
 
 BUS = Bus.yutong_zk6105()
 H = 0.03
@@ -554,3 +557,40 @@ def test_seat_rows_follow_busopts_rule(fast_study):
             ratio = np.mean([val[n] for n in s["rear_rows"]]) / np.mean([val[n] for n in s["front_rows"]])
             flags.append(ratio >= 1 + VERDICT_MARGIN)
         assert s["rear_worse"][key] == ("holds" if all(flags) else "fails" if not any(flags) else "depends")
+
+
+# -- report.html stands alone in a real browser; every figure at the floor -------------------------------
+
+
+def test_every_study_figure_is_at_least_the_floor(fast_study):
+    """The study's PNGs at their saved size: >= MIN_WIDTH_PX wide, >= MIN_DPI, tagged by busopt."""
+    folder, tables, _ = fast_study
+    pngs = sorted(folder.glob("*.png"))
+    assert len(pngs) >= 12 and {p.name for p in pngs} >= set(tables["figures"].values())
+    for png in pngs:
+        info = png_info(png)
+        assert info["width"] >= MIN_WIDTH_PX and info["dpi"] >= MIN_DPI - 0.01, (png.name, info)
+        assert info["text"].get("Software") == "busopt", png.name
+
+
+def test_report_html_has_no_links_to_files(fast_study):
+    folder, _, _ = fast_study
+    html = (folder / "report.html").read_text()
+    sources = re.findall(r'\bsrc="([^"]*)"', html)
+    assert len(sources) >= 10
+    assert all(src.startswith("data:image/png;base64,") for src in sources)
+    assert not re.findall(r'\bhref="(?!#)([^"]*)"', html)
+
+
+def test_report_html_moved_alone_renders_every_image(fast_study, tmp_path):
+    folder, _, _ = fast_study
+    alone = tmp_path / "elsewhere"
+    alone.mkdir()
+    shutil.copy(folder / "report.html", alone / "report.html")
+    sizes = rendered_image_sizes(alone / "report.html", tmp_path / "profile")
+    figures = json.loads((folder / "tables.json").read_text())["figures"]
+    assert len(sizes) >= len(figures) >= 10
+    assert all(w > 0 and h > 0 for w, h in sizes), sizes
+    # Each embedded image is one of the study's PNGs at its full size.
+    pngs = {(i["width"], i["height"]) for i in (png_info(folder / n) for n in figures.values())}
+    assert set(sizes) <= pngs
