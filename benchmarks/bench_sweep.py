@@ -200,7 +200,7 @@ def measure(problem, X, rounds: int, quick: bool, tmp: Path) -> dict:
             if name not in result or case["seconds"] < result[name]["seconds"]:
                 result[name] = {**result.get(name, {}), **case, "crossings_per_s": X.shape[0] / case["seconds"]}
             difference = _difference(load(tmp / f"{name}-{round_}"), load(tmp / "in-process-0"))
-            # One CasADi thread stacks a chunk of < 100 rows (the last, of 16) differently.
+            # One CasADi thread stacks a chunk of <= 50 rows (the last, of 16) differently.
             assert difference == 0.0 or (name == "cluster-2-single" and difference < 1e-6), (name, difference)
             result[name]["max_rel_difference"] = max(difference, result[name].get("max_rel_difference", 0.0))
     return result

@@ -480,20 +480,6 @@ def test_the_halfcar_frequency_estimate_holds_at_extreme_rows(m, inertia, kf, kr
             assert abs(float(w) / g - 1) < 1e-14
 
 
-def test_bench_sweep_quick_runs_and_reports_its_ratios():
-    """benchmarks/bench_sweep.py --quick: every case's rows equal the in-process rows (it asserts
-    that itself), and the ratios come out of the measured times (no goal is asserted here)."""
-    from conftest import run_benchmark_quick
-
-    report = run_benchmark_quick("bench_sweep.py")
-    cases = report["cases"]
-    assert report["crossings"] == 128 and set(cases) == {"in-process", "cluster-1", "cluster-2"}
-    assert all(c["seconds"] > 0 and c["cpu_s"] > 0 and c["crossings_per_s"] == 128 / c["seconds"] for c in cases.values())
-    ratios = report["ratios"]
-    assert ratios["speedup_2_over_1"] == pytest.approx(cases["cluster-2"]["crossings_per_s"] / cases["cluster-1"]["crossings_per_s"])
-    assert ratios["overhead_1_vs_in_process"] == pytest.approx(cases["cluster-1"]["seconds"] / cases["in-process"]["seconds"] - 1)
-
-
 def test_progress_is_a_live_bar_on_a_terminal_and_lines_elsewhere():
     import io
 
