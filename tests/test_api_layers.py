@@ -120,7 +120,7 @@ PACKAGE = Path(busopt.__file__).parent
 PLOTTING = sorted(p.name for p in PACKAGE.glob("plotting*.py"))
 assert {"plotting.py", "plotting_design.py"} <= set(PLOTTING), PLOTTING  # the glob found the package
 #: The layers above the computation: they may read configs, write files, draw and print.
-OUTER = {"cli.py", "config.py", "outputs.py", "interrupt.py", *PLOTTING}
+OUTER = {"cli.py", "__main__.py", "config.py", "outputs.py", "interrupt.py", *PLOTTING}
 #: Outer modules inside packages: the sweep's results store is its outputs.py (it writes the chunks
 #: as the engine returns them, so that a killed sweep keeps what it finished).
 OUTER_IN_PACKAGES = {Path("sweep/store.py")}
