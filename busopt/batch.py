@@ -375,16 +375,16 @@ class Crossing:
         (:meth:`evaluate`, stacked) with the Wk filter applied to their axle accelerations by exact
         discretisation (:func:`busopt.filtering.filter_samples`), the shock metrics refined
         between samples as :func:`busopt.comfort.comfort_metrics` does (:meth:`shock`); slow crossings
-        on finer grids of the road (:func:`busopt.finer_grids.filter_groups`).
+        on finer grids of the road, either way (:func:`busopt.finer_grids.filter_groups`).
         ``filtered=False``, and ``weighted_rms`` always, integrate the weighted crossing instead
         (:func:`busopt.crossing.crossing_comfort_function` for the whole-crossing metrics, thread-
         mapped one crossing per CVODES call).
         """
         buses, speeds = as_batch(buses, speeds)
         filtered = self.FILTERED if filtered is None else filtered
-        groups = filter_groups(self, speeds, BUILD_LOCK) if filtered and metric in FILTERED_METRICS else None
+        groups = filter_groups(self, speeds, BUILD_LOCK) if metric in FILTERED_METRICS else None
         if groups is not None:  # the slower crossings on finer grids of this road
-            return grouped_comfort(groups, buses, speeds, seats, metric)
+            return grouped_comfort(groups, buses, speeds, seats, metric, filtered)
         if metric in SHOCK_METRICS:
             return self.shock(buses, speeds, seats, metric, filtered)
         if metric == "vdv" and filtered:

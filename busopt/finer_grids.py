@@ -25,7 +25,8 @@ __all__ = ["FILTER_DT", "FILTERED_METRICS", "filter_groups", "grouped_comfort"]
 #: VDV limits of the empty city bus: 1.75 m/s, inadmissible; 1.714 / 1.734 m/s on these grids, the
 #: edges by brute force on a 4 mm grid ~1.723 / ~1.736 m/s).
 FILTER_DT = 0.02
-#: The metrics :meth:`busopt.batch.Crossing.comfort` filters from the plain crossings.
+#: The metrics :meth:`busopt.batch.Crossing.comfort` takes on the finer grids (by default filtered
+#: from the plain crossings; the in-model weighted crossing shares the grids).
 FILTERED_METRICS = ("peak_weighted", "mtvv", "vdv")
 
 
@@ -56,10 +57,11 @@ def filter_groups(crossing, speeds: np.ndarray, build_lock):
     return groups
 
 
-def grouped_comfort(groups, buses: np.ndarray, speeds: np.ndarray, seats, metric: str) -> np.ndarray:
-    """``(seat, crossing)``: the filtered ``metric`` of each group of :func:`filter_groups` on its own
-    grid (:meth:`busopt.batch.Crossing.comfort`), in the columns of ``speeds``."""
+def grouped_comfort(groups, buses: np.ndarray, speeds: np.ndarray, seats, metric: str, filtered: bool) -> np.ndarray:
+    """``(seat, crossing)``: ``metric`` of each group of :func:`filter_groups` on its own grid
+    (:meth:`busopt.batch.Crossing.comfort`, ``filtered`` or through the in-model weighted crossing,
+    so that the two paths compare grid for grid), in the columns of ``speeds``."""
     out = np.empty((len(seats), speeds.size))
     for crossing, columns in groups:
-        out[:, columns] = crossing.comfort(buses[:, columns], speeds[columns], seats, metric, True)
+        out[:, columns] = crossing.comfort(buses[:, columns], speeds[columns], seats, metric, filtered)
     return out
