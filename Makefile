@@ -34,6 +34,7 @@ bench: $(VENV)/.installed
 	$(PY) benchmarks/bench_sensitivity_global.py
 	$(PY) benchmarks/bench_ride.py
 	$(PY) benchmarks/bench_filtered.py
+	$(PY) benchmarks/bench_humps.py --case ratio --case one_limit
 	$(PY) benchmarks/bench_sweep.py
 
 # Mutation testing (slow, not in CI): cosmic-ray mutates the module in mutation.toml one change at a
