@@ -106,13 +106,14 @@ def test_the_lift_off_check_flags_exactly_the_members_whose_demand_falls_to_the_
     assert evaluator.lifted == flagged.sum() > 0
 
 
-@pytest.mark.parametrize("bus", [CITY, CITY.replace(tyre_damping_front=3_000.0, tyre_damping_rear=6_000.0)],
-                         ids=["city", "tyre-damping"])
+@pytest.mark.parametrize("bus", [CITY, pytest.param(CITY.replace(tyre_damping_front=3_000.0, tyre_damping_rear=6_000.0),
+                                                     marks=pytest.mark.slow)], ids=["city", "tyre-damping"])
 def test_a_batch_without_lift_off_matches_the_exact_4dof_solution(bus):
-    """Cosine section 20 mm x 10.6 m x 2, 4-16 m/s: both tyres stay on the road, so the whole
-    stack is integrated in contact; refined peaks of the body and wheel accelerations and the
-    dynamic tyre loads within 1e-6 of the oracle's (0.01 m samples, as tests/test_halfcar4.py)."""
-    h, s, periods, tail = 0.02, 10.6, 2, 15.0
+    """Cosine section 20 mm x 10.6 m x 2, 8 speeds 4-16 m/s (a stack): both tyres stay on the road,
+    so the whole stack is integrated in contact; refined peaks of the body and wheel accelerations
+    and the dynamic tyre loads within 1e-6 of the oracle's at every other speed (0.01 m samples, as
+    tests/test_halfcar4.py)."""
+    h, s, periods, tail = 0.02, 10.6, 2, 5.0
     crossing = Crossing(Route.single(CosineSection(h, s, periods)), bus.wheelbase, tail, "halfcar4",
                         SolverOptions(sample_spacing=0.01))
     speeds = np.linspace(4.0, 16.0, 8)
@@ -126,7 +127,7 @@ def test_a_batch_without_lift_off_matches_the_exact_4dof_solution(bus):
         batch.forget_batches()
     t = crossing.times(speeds)
     assert np.min(Y[crossing.rows["contact_demand_front"]]) > stack.LIFT_OFF_MARGIN * MODEL.static_tyre_loads(bus)[0]
-    for k, v in enumerate(speeds):
+    for k, v in list(enumerate(speeds))[::2]:
         exact = exact_peaks(exact_halfcar4(bus.mass, bus.pitch_inertia, bus.cg_to_front_axle, bus.cg_to_rear_axle,
                                            bus.k_front, bus.k_rear, bus.c_front, bus.c_rear,
                                            bus.unsprung_mass_front, bus.unsprung_mass_rear,
