@@ -39,6 +39,11 @@ Optional (a model without them has neither):
 ``nonsmooth`` : bool
     The right-hand side has kinks inside a phase (a unilateral tyre contact): the engine bounds
     every CVODES step by one output interval, so no kink can fall unseen inside one step.
+``contact_rows`` : tuple of str, with ``equations_in_contact(X, road, p)`` and ``static_tyre_loads(p)``
+    A nonsmooth model that is affine while its contacts hold (``halfcar4``): the rows whose
+    positivity makes ``equations_in_contact`` exact, those equations, and the loads [N] the rows
+    start from. The stacked engine integrates in contact and re-runs through ``equations`` only
+    the crossings whose rows fall to 1 % of those loads (:class:`busopt.stack.ContactStackedBatch`).
 
 The body is rigid: any point ``x_seat`` behind the front axle moves as :func:`seat_mix` of the two
 axle points, and the suspension deflection is :func:`deflection` of an axle point over its road.
