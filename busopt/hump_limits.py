@@ -1,8 +1,9 @@
 """Speed-limit tables for the standard humps: each catalogue entry x bus x criterion, one limit.
 
-:func:`hump_speed_limits` runs :func:`busopt.speed_limit.speed_limits` once per bus and criterion
-over every chosen hump of :mod:`busopt.humps` (each hump its own road) and returns flat records,
-one per (hump, bus, criterion), beside the speed the hump's source publishes. ``busopt humps``
+:func:`hump_speed_limits` runs :func:`busopt.speed_limit.speed_limits` once per bus, chosen hump of
+:mod:`busopt.humps` (each hump its own road) and criterion, the criteria of a hump in turn (they
+share its scan), the humps on worker threads, and returns flat records, one per (hump, bus,
+criterion), beside the speed the hump's source publishes. ``busopt humps``
 writes them (``humps.json``, ``humps.md``, ``humps.csv``, a figure per criterion).
 
 The criteria are :class:`busopt.comfort.ComfortCriterion` objects. The defaults are the hump-design
