@@ -14,8 +14,12 @@ from ..humps import catalogue_names, standard_hump
 from ..load_cases import preset_load_cases
 from ..road import Profile, Route
 from ..outputs import default_output_path
+from ..sensitivity.parameters import perturbed, resolve_parameters
 from ..sensitivity.samples import default_criteria
+from ..speed_limit import check_scan_size
+from ..validation import check_on_body
 from ..sweep import Store, SweepProblem, load as load_store, open_engine, run_sweep, sweep_config
+from ..sweep.limits import LimitSearch
 from ..sweep.spec import SpecRows
 from .common import load, progress
 
@@ -35,11 +39,60 @@ def problem_of(cfg):
     rows = SpecRows(spec, cfg.speeds)
     columns = rows.names
     metric = cfg.criterion.metric if cfg.criterion.metric in ("peak", "weighted_rms", "vdv") else "peak"
-    criteria = spec.outputs or default_criteria(cfg.seat_positions, metric)
+    criteria = () if spec.limits else spec.outputs or default_criteria(cfg.seat_positions, metric)
     choices = tuple((name, names, _variants(cfg, name, names)) for name, names in spec.labels().items())
     problem = SweepProblem(cfg.bus, tuple(cfg.routes), columns, tuple(criteria), cfg.model, cfg.tail, cfg.options,
-                           choices=choices)
+                           choices=choices, road_fields=_road_fields(cfg, spec), limits=_limits(cfg, spec))
     return problem, rows, spec.chunk
+
+
+def _limits(cfg, spec):
+    """The limit search of a speed-limit sweep (None otherwise): it needs ``[speed_limit]``."""
+    if not spec.limits:
+        return None
+    if "speed_limit" not in cfg.extra:
+        raise ParameterError(f"sweep.outputs {', '.join(spec.outputs)} need a [speed_limit] section (v_min, v_max, "
+                             "and the criterion: metric and limit, else [comfort]'s)")
+    check_scan_size(cfg.speed_limit)
+    seats = cfg.speed_limit.seats if cfg.speed_limit.seats is not None else cfg.seat_positions
+    check_on_body(seats, cfg.bus.body_range, "speed_limit.seats", range_unit="m")
+    search = LimitSearch(spec.outputs, cfg.speed_limit, cfg.criterion, cfg.seat_positions)
+    search.check(spec.parameters)
+    return search
+
+
+def _road_fields(cfg, spec) -> tuple:
+    """The ``road.<field>`` parameters as :mod:`busopt.sensitivity.parameters` names them (one
+    route of one feature), every value given checked as that field; one-line ParameterError."""
+    names = spec.road_fields
+    if not names:
+        return ()
+    if "road" in spec.parameters:
+        raise ParameterError(f"sweep: {names[0]} changes the [road], which sweep.grid.road replaces; use one of them")
+    if len(cfg.routes) != 1 or len(cfg.routes[0].features) != 1:
+        count = f"{len(cfg.routes)} roads" if len(cfg.routes) != 1 else f"{len(cfg.routes[0].features)} features"
+        raise ParameterError(f"sweep: {names[0]} is a field of the road feature, but the config has {count}; "
+                             "road fields need one [road] of one feature")
+    route = cfg.routes[0]
+    found = resolve_parameters(names, cfg.bus, route, cfg.model, 1.0, "sweep parameters")
+    for parameter in found:
+        for where, value in _values_of(spec, parameter.name):
+            try:
+                perturbed(cfg.bus, route, 1.0, parameter, value)
+            except ParameterError as err:
+                raise ParameterError(f"{where}: {err}") from None
+    return found
+
+
+def _values_of(spec, name: str):
+    """``(where, value)`` of every value a spec gives the column ``name`` (a grid axis, a range's
+    ends, a CSV column)."""
+    j = spec.parameters.index(name)
+    if spec.grid is not None:
+        return [(f"sweep.grid.{name}", v) for v in spec.grid[j]]
+    if spec.method == "csv":
+        return [(f"sweep.samples.file line {i}", row[j]) for i, row in enumerate(spec.csv_rows, start=2)]
+    return [(f"sweep.samples.ranges.{name}", v) for v in spec.ranges[j]]
 
 
 def _variants(cfg, name: str, names: tuple) -> tuple:

@@ -25,6 +25,7 @@ import json
 import os
 import pickle
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,11 +34,13 @@ from .. import interrupt
 from ..bus import Bus, ParameterError
 from ..models.common import unpack
 from ..phases import SolverOptions
+from ..sensitivity.parameters import perturbed
 from ..sensitivity.samples import CrossingSampler
 
 __all__ = ["SweepProblem", "ChunkResult", "sampler", "evaluate_chunk", "run_task", "engine_evaluator", "InProcess",
            "DaskEngine",
-           "trim_warning", "fingerprint", "WORKER_CONFIG", "open_engine", "require", "CONNECT_TIMEOUT"]
+           "trim_warning", "fingerprint", "WORKER_CONFIG", "open_engine", "require", "CONNECT_TIMEOUT", "ROW_ERRORS",
+           "row_error"]
 
 #: Seconds to wait for ``--scheduler ADDRESS`` before giving up (one line, exit 2).
 CONNECT_TIMEOUT = 10.0
@@ -64,6 +67,9 @@ MAX_FREQUENCY = 1000.0
 #: errors of extreme but allowed values (a ValueError or ArithmeticError of numpy or math).
 #: Anything else is a bug and stops the sweep.
 ROW_ERRORS = (RuntimeError, ValueError, ArithmeticError)
+#: CrossingSamplers kept per process (least recently used dropped): a sweep of sampled road
+#: fields makes one per row, cheap to make again (the CasADi functions are cached by structure).
+MAX_SAMPLERS = 64
 
 
 def require(module: str, feature: str = "busopt sweep"):
@@ -96,6 +102,10 @@ class SweepProblem:
     choices : tuple of (str, tuple of str, tuple)
         The name parameters: ``(column, names, variants)``, a Route per name for ``road``, a Bus
         per name for ``load_case``; a row holds the index of its name in that column.
+    road_fields : tuple of busopt.sensitivity.parameters.Parameter
+        The ``road.<field>`` columns (of the single route's single feature), in column order.
+    limits : busopt.sweep.limits.LimitSearch or None
+        A speed-limit sweep: each row is a limit search (its outputs), not a crossing.
     """
 
     bus: Bus
@@ -107,33 +117,53 @@ class SweepProblem:
     options: SolverOptions = SolverOptions()
     speed: float | None = None
     choices: tuple = ()
+    road_fields: tuple = ()
+    limits: object = None
+
+    @property
+    def grouping(self) -> list:
+        """The columns that choose a row's road or bus: the name parameters, then the road fields."""
+        return [c for c, _, _ in self.choices] + [p.name for p in self.road_fields]
 
     @property
     def numeric(self) -> list:
-        """Positions of the columns that are numbers (not a ``road`` or ``load_case`` index)."""
-        named = {c for c, _, _ in self.choices}
-        return [j for j, name in enumerate(self.parameters) if name not in named]
+        """Positions of the columns a row's crossing reads (not a name index nor a road field)."""
+        grouping = set(self.grouping)
+        return [j for j, name in enumerate(self.parameters) if name not in grouping]
 
     def variant(self, key: tuple) -> "SweepProblem":
-        """The problem of one road and load case (``key``: an index per choice), numbers only."""
+        """The problem of one road and load case (``key``: an index per choice, then a value per
+        road field; ParameterError when the fields make no valid feature), numbers only."""
         bus, routes = self.bus, self.routes
         for (column, _, variants), index in zip(self.choices, key):
             if column == "road":
-                routes = (variants[index],)
+                routes = (variants[int(index)],)
             else:
-                bus = variants[index]
-        return dataclasses.replace(self, bus=bus, routes=routes, choices=(),
+                bus = variants[int(index)]
+        for parameter, value in zip(self.road_fields, key[len(self.choices):]):
+            routes = (perturbed(bus, routes[0], 1.0, parameter, float(value))[1],)
+        return dataclasses.replace(self, bus=bus, routes=routes, choices=(), road_fields=(),
                                    parameters=tuple(self.parameters[j] for j in self.numeric))
 
+    def nominal(self) -> "SweepProblem":
+        """The variant of the first name of each choice and the config's road fields."""
+        return self.variant((0,) * len(self.choices) + tuple(p.value for p in self.road_fields))
+
     def groups(self, X: np.ndarray):
-        """``(variant problem, row positions)`` of the rows ``X`` by road and load case, in order."""
-        if not self.choices:
-            yield self, np.arange(X.shape[0])
+        """``(key, row positions)`` of the rows ``X`` by road, load case and road fields, in order
+        (``key`` for :meth:`variant`; None: every row, the problem itself)."""
+        if not self.grouping:
+            yield None, np.arange(X.shape[0])
             return
-        where = [self.parameters.index(c) for c, _, _ in self.choices]
-        keys = X[:, where].astype(int)
+        keys = X[:, [self.parameters.index(c) for c in self.grouping]]
         for key in dict.fromkeys(map(tuple, keys)):
-            yield self.variant(key), np.flatnonzero((keys == key).all(axis=1))
+            yield key, np.flatnonzero((keys == key).all(axis=1))
+
+    def outputs(self) -> tuple:
+        """The label of each output column (a limit search's, or the crossing sampler's)."""
+        if self.limits is not None:
+            return self.limits.outputs(self.routes)
+        return sampler(self).outputs
 
     def payload(self) -> bytes:
         """The problem pickled: what a worker receives (a few kB; the CasADi functions are rebuilt).
@@ -150,7 +180,8 @@ class SweepProblem:
                 "options": dataclasses.asdict(self.options), "speed": self.speed,
                 "roads_sha256": fingerprint(self.routes),
                 **({"choices": {c: list(names) for c, names, _ in self.choices},
-                    "choices_sha256": fingerprint(self.choices)} if self.choices else {})}
+                    "choices_sha256": fingerprint(self.choices)} if self.choices else {}),
+                **({"limits": self.limits.describe()} if self.limits is not None else {})}
 
     def key(self) -> str:
         """SHA-256 of :meth:`describe`: the cache key of the built functions in every process."""
@@ -180,18 +211,23 @@ def fingerprint(value) -> str:
     return digest.hexdigest()
 
 
-_SAMPLERS: dict = {}
+_SAMPLERS: OrderedDict = OrderedDict()
 
 
 def sampler(problem: SweepProblem) -> CrossingSampler:
-    """The problem's :class:`CrossingSampler`, built once per process (its CasADi functions too)."""
-    if problem.choices:  # the outputs of every variant are those of the first
-        return sampler(problem.variant((0,) * len(problem.choices)))
+    """The problem's :class:`CrossingSampler`, kept per process (the last :data:`MAX_SAMPLERS`;
+    the CasADi functions are cached by the crossing's structure)."""
+    if problem.choices or problem.road_fields:  # the outputs of every variant are the nominal one's
+        return sampler(problem.nominal())
     key = problem.key()
-    if key not in _SAMPLERS:
+    if key in _SAMPLERS:
+        _SAMPLERS.move_to_end(key)
+    else:
         _SAMPLERS[key] = CrossingSampler(problem.bus, list(problem.routes), problem.parameters, problem.criteria,
                                          speed=problem.speed, model=problem.model, tail=problem.tail,
                                          options=problem.options)
+        while len(_SAMPLERS) > MAX_SAMPLERS:
+            _SAMPLERS.popitem(last=False)
     return _SAMPLERS[key]
 
 
@@ -209,17 +245,31 @@ class ChunkResult:
 def evaluate_chunk(problem: SweepProblem, X: np.ndarray) -> ChunkResult:
     """The outputs of the rows ``X (n, D)``; a row CVODES fails on is recorded, not raised.
 
-    Rows are grouped by their road and load case (:attr:`SweepProblem.choices`); in a group the
-    ordinary rows are evaluated together (stacked); a row whose body frequency is beyond
-    :data:`MAX_FREQUENCY` [Hz], and every row of a batch that failed, alone.
+    Rows are grouped by their road, load case and road fields (:meth:`SweepProblem.groups`; a
+    group whose road fields make no valid feature is failed); in a group the ordinary rows are
+    evaluated together (stacked); a row whose body frequency is beyond :data:`MAX_FREQUENCY`
+    [Hz], and every row of a batch that failed, alone. A limit sweep's rows are limit searches
+    (:class:`busopt.sweep.limits.LimitSearch`).
     """
     started, cpu = time.perf_counter(), time.process_time()
-    values, errors = np.full((X.shape[0], len(sampler(problem).outputs)), np.nan), [""] * X.shape[0]
-    for variant, rows in problem.groups(X):
-        values[rows], group_errors = _evaluate_rows(variant, X[np.ix_(rows, problem.numeric)])
+    values, errors = np.full((X.shape[0], len(problem.outputs())), np.nan), [""] * X.shape[0]
+    evaluate = problem.limits.evaluate if problem.limits is not None else _evaluate_rows
+    for key, rows in problem.groups(X):
+        try:
+            variant = problem if key is None else problem.variant(key)
+        except ROW_ERRORS as err:
+            group_errors = [row_error(err)] * rows.size
+        else:
+            values[rows], group_errors = evaluate(variant, X[np.ix_(rows, problem.numeric)])
         for i, error in zip(rows, group_errors):
             errors[i] = error
     return ChunkResult(values, tuple(errors), time.perf_counter() - started, time.process_time() - cpu)
+
+
+def row_error(err: Exception) -> str:
+    """A failed row's message: the error's last line (a CVODES error's as it is, others by type)."""
+    text = str(err).splitlines()[-1] if str(err) else ""
+    return text if isinstance(err, RuntimeError) else f"{type(err).__name__}: {text}"
 
 
 def _evaluate_rows(problem: SweepProblem, X: np.ndarray) -> tuple[np.ndarray, list]:
@@ -238,8 +288,7 @@ def _evaluate_rows(problem: SweepProblem, X: np.ndarray) -> tuple[np.ndarray, li
             values[i] = s.evaluate(X[i : i + 1])[0]
         except ROW_ERRORS as err:
             interrupt.check()
-            text = str(err).splitlines()[-1] if str(err) else ""
-            errors[i] = text if isinstance(err, RuntimeError) else f"{type(err).__name__}: {text}"
+            errors[i] = row_error(err)
     return values, errors
 
 
@@ -273,7 +322,7 @@ def engine_evaluator(engine, problem: SweepProblem, chunk: int = 64):
     estimator cannot skip one)."""
     def evaluate(X):
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        out = np.empty((X.shape[0], len(sampler(problem).outputs)))
+        out = np.empty((X.shape[0], len(problem.outputs())))
         tasks = [(first, X[first : first + chunk]) for first in range(0, X.shape[0], chunk)]
         for first, result in engine.map(problem, tasks):
             bad = next((e for e in result.errors if e), None)

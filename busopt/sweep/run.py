@@ -6,7 +6,7 @@ import sys
 import time
 from dataclasses import dataclass
 
-from .engine import SweepProblem, sampler
+from .engine import SweepProblem
 from .spec import ArrayRows, Rows
 from .store import Store, chunk_name
 
@@ -61,7 +61,7 @@ def sweep_config(problem: SweepProblem, columns: tuple, rows, chunk: int) -> dic
     """The manifest's config: the problem, the columns and outputs, the rows' count and SHA-256
     (computed a block at a time), the chunk."""
     rows = as_rows(columns, rows)
-    return {**problem.describe(), "columns": list(columns), "outputs": list(sampler(problem).outputs),
+    return {**problem.describe(), "columns": list(columns), "outputs": list(problem.outputs()),
             "rows": int(rows.count), "chunk": int(chunk), "rows_sha256": rows.sha256()}
 
 
@@ -119,7 +119,7 @@ def run_sweep(problem: SweepProblem, rows, store: Store, engine, *, chunk: int, 
     a time. ``progress(str)`` is told rows done, failures, rate and ETA (``live``: a tqdm bar on
     stderr instead)."""
     rows = as_rows(problem.parameters, rows)
-    outputs, roads = sampler(problem).outputs, len(problem.routes)
+    outputs, roads = problem.outputs(), len(problem.routes)
     todo, skipped = _todo(store, rows, chunk)
     store.begin()
     shown = Progress(rows.count, skipped, roads, len(todo), progress, live)

@@ -44,7 +44,8 @@ from ..sensitivity.samples import Criterion
 from ..validation import check_keys, choice, number, pair, whole
 from ..validity import check_speed
 
-__all__ = ["SweepSpec", "CHOICES", "parse_output", "sweep_rows", "Rows", "ArrayRows", "SpecRows", "DEFAULT_CHUNK"]
+__all__ = ["SweepSpec", "CHOICES", "LIMIT_OUTPUTS", "ROAD_PREFIX", "parse_output", "sweep_rows", "Rows", "ArrayRows",
+           "SpecRows", "DEFAULT_CHUNK"]
 
 #: Rows per task: the per-task overhead of Dask is ~2 ms, a chunk of 64 crossings takes ~0.1-1 s.
 DEFAULT_CHUNK = 64
@@ -54,6 +55,14 @@ MAX_ROWS = 100_000_000
 #: Parameters that take names, not numbers (grid only); a row holds the index of its name.
 CHOICES = {"road": "catalogue humps of `busopt humps --list`, or profile CSV files",
            "load_case": "load cases of the bus preset, e.g. empty, seated, full"}
+#: Outputs of a speed-limit sweep (one search of :func:`busopt.speed_limit.speed_limits` per row
+#: and road, under the ``[speed_limit]`` criterion): the recommended limit [m/s] (NaN when ``v_min``
+#: is already uncomfortable: the row is then ``failed`` with the search's message) and the
+#: criterion at ``v_min`` (the criterion's unit).
+LIMIT_OUTPUTS = ("recommended_limit", "criterion_at_v_min")
+#: A road feature field as a parameter: ``road.<field>`` of the config's single road feature, the
+#: name of :mod:`busopt.sensitivity.parameters` (checked against the road when the sweep is set up).
+ROAD_PREFIX = "road."
 #: Rows hashed at a time by :meth:`Rows.sha256` (3 MB of a 6-column sweep).
 HASH_BLOCK = 65_536
 
@@ -65,7 +74,8 @@ class SweepSpec:
     Attributes
     ----------
     parameters : tuple of str
-        Varied columns: Bus field names and ``speed`` (SI units).
+        Varied columns: Bus field names, ``speed``, ``road.<field>`` (SI units), ``road`` and
+        ``load_case`` (names, grid only).
     grid : tuple of tuple of float or None
         The values of each parameter (a grid sweep), else None.
     method : str or None
@@ -78,8 +88,9 @@ class SweepSpec:
         [lower, upper] of each parameter (``random``, ``sobol``), in its SI unit.
     csv_rows : tuple of tuple of float
         The rows of ``file`` (``csv``).
-    outputs : tuple of Criterion or None
-        None: the config's default criteria (:func:`busopt.sensitivity.samples.default_criteria`).
+    outputs : tuple of Criterion, tuple of str, or None
+        Criteria of a crossing; names of :data:`LIMIT_OUTPUTS` (a speed-limit sweep); None: the
+        config's default criteria (:func:`busopt.sensitivity.samples.default_criteria`).
     chunk : int
         Rows per task.
     """
@@ -93,6 +104,16 @@ class SweepSpec:
     csv_rows: tuple = ()
     outputs: tuple | None = None
     chunk: int = DEFAULT_CHUNK
+
+    @property
+    def limits(self) -> bool:
+        """A speed-limit sweep: each row is a limit search (no speed column, not crossed with speeds)."""
+        return bool(self.outputs) and isinstance(self.outputs[0], str)
+
+    @property
+    def road_fields(self) -> tuple:
+        """The ``road.<field>`` parameters."""
+        return tuple(n for n in self.parameters if n.startswith(ROAD_PREFIX))
 
     def labels(self) -> dict:
         """``{parameter: names}`` of the grid's name parameters (``road``, ``load_case``)."""
@@ -114,17 +135,36 @@ class SweepSpec:
             if not isinstance(outputs, list) or not outputs:
                 raise ParameterError(f"sweep.outputs must be a non-empty list such as "
                                      f"[\"peak_acceleration@9.0\"], got {outputs!r}")
-            outputs = tuple(parse_output(text) for text in outputs)
+            outputs = _outputs(outputs)
         if "grid" in table:
             names, grid = _grid(table["grid"], base_dir)
-            return cls(names, grid=grid, outputs=outputs, chunk=chunk)
-        return dataclasses.replace(_samples(table["samples"], base_dir), outputs=outputs, chunk=chunk)
+            spec = cls(names, grid=grid, outputs=outputs, chunk=chunk)
+        else:
+            spec = dataclasses.replace(_samples(table["samples"], base_dir), outputs=outputs, chunk=chunk)
+        if spec.limits and "speed" in spec.parameters:
+            raise ParameterError(f"sweep: speed is what the speed-limit outputs ({', '.join(spec.outputs)}) search "
+                                 "for, so it cannot be a parameter of their sweep")
+        return spec
+
+
+def _outputs(texts: list) -> tuple:
+    """The outputs: all criteria of a crossing, or all speed-limit outputs (distinct)."""
+    limits = [t for t in texts if t in LIMIT_OUTPUTS]
+    if limits and len(limits) != len(texts):
+        raise ParameterError(f"sweep.outputs mixes speed-limit outputs ({', '.join(LIMIT_OUTPUTS)}) with crossing "
+                             "outputs (QUANTITY@POINT): a row is one limit search or one crossing; make two sweeps")
+    if limits:
+        if len(set(limits)) != len(limits):
+            raise ParameterError(f"sweep.outputs names an output twice: {', '.join(limits)}")
+        return tuple(limits)
+    return tuple(parse_output(text) for text in texts)
 
 
 def parse_output(text) -> Criterion:
     """``QUANTITY@POINT`` (``peak_acceleration@9.0``, ``peak_deflection@front_axle``) as a Criterion."""
     if not isinstance(text, str) or text.count("@") != 1:
-        raise ParameterError(f"sweep.outputs: {text!r} is not QUANTITY@POINT (e.g. peak_acceleration@9.0)")
+        raise ParameterError(f"sweep.outputs: {text!r} is not QUANTITY@POINT (e.g. peak_acceleration@9.0) "
+                             f"nor one of {', '.join(LIMIT_OUTPUTS)}")
     quantity, point = text.split("@")
     if quantity != "peak_deflection":
         try:
@@ -138,6 +178,8 @@ def _check_value(name: str, value, where: str) -> float:
     """One parameter value, checked as its Bus field (or as a speed)."""
     if name == "speed":
         return check_speed(value, f"{where}.speed")
+    if name.startswith(ROAD_PREFIX):  # a number here; checked as the feature's field with the road
+        return number(where, name, value, "m")
     return Bus.check_field(name, value, where)
 
 
@@ -145,9 +187,10 @@ def _check_name(name: str, where: str) -> None:
     fields = {f.name for f in dataclasses.fields(Bus)}
     if name in CHOICES and not where.startswith("sweep.grid"):
         raise ParameterError(f"{where}.{name}: {name} takes names, so it is a [sweep.grid] parameter only")
-    if name != "speed" and name not in fields and name not in CHOICES:
+    road_field = name.startswith(ROAD_PREFIX) and len(name) > len(ROAD_PREFIX)
+    if name != "speed" and name not in fields and name not in CHOICES and not road_field:
         raise ParameterError(f"{where}.{name} is not a sweep parameter; allowed: speed, {', '.join(CHOICES)}, "
-                             f"{', '.join(sorted(fields))}")
+                             f"road.FIELD (a field of the road feature), {', '.join(sorted(fields))}")
 
 
 def _choices(name: str, value, base_dir: Path) -> tuple:
@@ -187,9 +230,22 @@ def _axis(name: str, value) -> tuple:
     return tuple(_check_value(name, v, "sweep.grid") for v in value)
 
 
+def _dotted(table: dict) -> dict:
+    """``road.height = [...]`` written unquoted is TOML's table ``road = {height = [...]}``: as
+    ``"road.height"`` again (in place; ``road = [names]`` and ``{linspace = ...}`` are kept)."""
+    out = {}
+    for name, value in table.items():
+        if name + "." == ROAD_PREFIX and isinstance(value, dict) and not set(value) & {"values", "linspace", "geomspace"}:
+            out.update({ROAD_PREFIX + field: v for field, v in value.items()})
+        else:
+            out[name] = value
+    return out
+
+
 def _grid(table, base_dir: Path) -> tuple[tuple, tuple]:
     if not isinstance(table, dict) or not table:
         raise ParameterError(f"sweep.grid must be a non-empty table of parameters, got {table!r}")
+    table = _dotted(table)
     for name in table:
         _check_name(name, "sweep.grid")
     grid = tuple(_choices(name, value, base_dir) if name in CHOICES else _axis(name, value) for name, value in table.items())
@@ -218,6 +274,7 @@ def _samples(table, base_dir: Path) -> SweepSpec:
     ranges = table.get("ranges")
     if not isinstance(ranges, dict) or not ranges:
         raise ParameterError(f"sweep.samples.ranges must be a table of [lower, upper] per parameter, got {ranges!r}")
+    ranges = _dotted(ranges)
     bounds = []
     for name, value in ranges.items():
         _check_name(name, "sweep.samples.ranges")
@@ -302,7 +359,7 @@ class SpecRows(Rows):
 
     def __init__(self, spec: SweepSpec, speeds=()):
         self.spec, self.speeds = spec, np.asarray(speeds, dtype=float).ravel()
-        self.crossed = "speed" not in spec.parameters
+        self.crossed = "speed" not in spec.parameters and not spec.limits
         self.names = spec.parameters + (("speed",) if self.crossed else ())
         if spec.grid is not None:
             base = math.prod(len(axis) for axis in spec.grid)
