@@ -240,6 +240,119 @@ def test_roads_and_load_cases_as_sweep_parameters(tmp_path):
             problem_of(load_config(_config(tmp_path, bad, "bad.toml")))
 
 
+ROAD_FIELDS = BASE + """
+[sweep]
+outputs = ["peak_acceleration@0.0", "peak_deflection@front_axle"]
+[sweep.grid]
+road.amplitude = [0.02, 0.04]                 # unquoted: TOML's table road = {amplitude = ...}
+"road.wavelength" = [8.0, 10.6]
+speed = [6.0]
+"""
+
+
+def test_road_fields_as_sweep_parameters_match_the_exact_crossing_of_that_road(tmp_path):
+    """Each road.amplitude x road.wavelength row (a row alone: its own road) against the
+    matrix-exponential crossing of that cosine section (tests/exact.py), rel 1e-6; a Watts hump's
+    road.height row against busopt.simulate of the hump built directly."""
+    from busopt.road import Hump, Route
+    from busopt.simulate import simulate
+
+    _run(_config(tmp_path, ROAD_FIELDS), tmp_path / "store")
+    frame = load(tmp_path / "store")
+    assert frame[["road.amplitude", "road.wavelength"]].to_numpy().tolist() == [[0.02, 8.0], [0.02, 10.6],
+                                                                                [0.04, 8.0], [0.04, 10.6]]
+    assert (frame["status"] == "ok").all()
+    bus = Bus.yutong_zk6105()
+    for _, row in frame.iterrows():
+        exact = exact_halfcar(bus.mass, bus.pitch_inertia, bus.cg_to_front_axle, bus.cg_to_rear_axle, bus.k_front,
+                              bus.k_rear, bus.c_front, bus.c_rear, h=row["road.amplitude"], s=row["road.wavelength"],
+                              section_length=row["road.wavelength"], v=6.0, tail=TAIL)
+        peaks = exact_peaks(exact)
+        assert row["seat@0.0.peak_acceleration"] == pytest.approx(peaks["front_axle_acceleration"], rel=1e-6)
+        assert row["front_axle.peak_deflection"] == pytest.approx(peaks["front_axle_deflection"], rel=1e-6)
+    hump = ("[road]\ntype = 'hump'\nheight = 0.075\nchord = 3.7\n[run]\ntail = 5.0\n[sweep]\n"
+            "outputs = ['peak_deflection@rear_axle']\n[sweep.grid]\n'road.height' = [0.05]\nspeed = [5.0]\n")
+    _run(_config(tmp_path, hump, "hump.toml"), tmp_path / "hump")
+    got = load(tmp_path / "hump")["rear_axle.peak_deflection"][0]
+    direct = simulate(bus, Route.single(Hump(0.05, 3.7)), 5.0, tail=5.0).peak("rear_axle", "deflection")
+    assert got == pytest.approx(direct, rel=1e-6)
+
+
+TWO_FEATURES = ROAD_FIELDS.replace('type = "cosine-section"\namplitude = 0.03\nwavelength = 10.6\nperiods = 1\n',
+                                  "features = [{type = 'hump', height = 0.075, chord = 3.7},\n"
+                                  "            {type = 'hump', height = 0.075, chord = 3.7, position = 30.0}]\n")
+TWO_ROADS = ROAD_FIELDS.replace("[road]\n", "[[roads]]\nname = 'a'\n").replace(
+    "[run]", "[[roads]]\nname = 'b'\ntype = 'hump'\nheight = 0.075\nchord = 3.7\n[run]")
+
+
+@pytest.mark.parametrize("text, message", [
+    (ROAD_FIELDS.replace("road.amplitude", "road.height"), "sweep: road.height is not a field of the road "
+     "(cosine-section); allowed: road.amplitude, road.wavelength"),
+    (TWO_FEATURES, "sweep: road.amplitude is a field of the road feature, but the config has 2 features"),
+    (TWO_ROADS, "is a field of the road feature, but the config has 2 roads; road fields need one [road]"),
+    (ROAD_FIELDS.replace("[0.02, 0.04]", "[0.02, -0.04]"), "sweep.grid.road.amplitude: road.amplitude = -0.04 m "
+     "must be > 0"),
+    (ROAD_FIELDS.replace("speed = [6.0]", "road = ['uk-round-top-75']").replace("road.amplitude =", '"road.amplitude" ='),
+     "which sweep.grid.road replaces"),
+])
+def test_bad_road_fields_are_one_line_errors(tmp_path, text, message):
+    with pytest.raises(ParameterError) as err:
+        problem_of(load_config(_config(tmp_path, text)))
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+LIMITS = BASE + """
+[speed_limit]
+v_min = 2.0
+v_max = 14.0
+scan_step = 0.5
+[sweep]
+outputs = ["recommended_limit", "criterion_at_v_min"]
+[sweep.grid]
+k_front = [1.5e5, 3.0e5]
+road.amplitude = [0.03, 0.2]
+"""
+
+
+def test_speed_limits_per_row_equal_the_speed_limit_search_of_that_bus_and_road(tmp_path):
+    """Every row against busopt.speed_limit.speed_limits called directly for the row's bus and
+    road; the 0.2 m road is uncomfortable at v_min: failed, with the search's own message."""
+    import dataclasses
+
+    from busopt.speed_limit import speed_limits
+
+    cfg = load_config(_config(tmp_path, LIMITS))
+    _run(_config(tmp_path, LIMITS), tmp_path / "store")
+    frame = load(tmp_path / "store")
+    assert list(frame.columns) == ["row", "k_front", "road.amplitude", "recommended_limit", "criterion_at_v_min",
+                                   "status", "error"]
+    assert frame["status"].tolist() == ["ok", "failed", "ok", "failed"]
+    for _, row in frame.iterrows():
+        feature = dataclasses.replace(cfg.route.features[0][1], amplitude=row["road.amplitude"])
+        route = dataclasses.replace(cfg.route, features=((cfg.route.features[0][0], feature),))
+        want = speed_limits(cfg.bus.replace(k_front=row["k_front"]), [route], cfg.speed_limit, model=cfg.model,
+                            tail=cfg.tail, options=cfg.options, criterion=cfg.criterion, seats=cfg.seat_positions)
+        road = want.roads[0]
+        assert row["criterion_at_v_min"] == road.criterion_at_v_min
+        if want.success:
+            assert row["recommended_limit"] == road.recommended_limit and 2.0 < road.recommended_limit < 14.0
+        else:
+            assert np.isnan(row["recommended_limit"]) and row["error"] == want.message
+            assert "already at v_min = 2 m/s" in row["error"]
+    without = LIMITS.replace("[speed_limit]\nv_min = 2.0\nv_max = 14.0\nscan_step = 0.5\n", "")
+    for text, message in ((without, "sweep.outputs recommended_limit, criterion_at_v_min need a [speed_limit] "
+                                    "section"),):
+        with pytest.raises(ParameterError) as err:
+            problem_of(load_config(_config(tmp_path, text, "bad.toml")))
+        assert message in str(err.value)
+    for table, message in (({"grid": {"speed": [4.0]}, "outputs": ["recommended_limit"]}, "speed is what the "
+                            "speed-limit outputs"),
+                           ({"grid": {"mass": [1e4]}, "outputs": ["recommended_limit", "vdv@1.0"]}, "mixes speed-limit "
+                            "outputs")):
+        with pytest.raises(ParameterError, match=message):
+            SweepSpec.from_table(table)
+
+
 def test_resume_skips_stored_chunks_and_a_left_over_temporary(tmp_path):
     cfg = _config(tmp_path, GRID)
     _run(cfg, tmp_path / "full")
@@ -303,6 +416,8 @@ def _listing(folder):
     ("[sweep.grid]\nk_front = [1.0e5]\n", ["--resume", "--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "1"],
      "cannot be reached within 1 s"),
     ("[sweep.grid]\nk_front = [1.0e5, 2.0e5]\n", ["--resume"], "was made from a different config"),
+    ("[sweep.grid]\nroad.chord = [3.0]\n", [], "sweep: road.chord is not a field of the road (cosine-section)"),
+    ("outputs = ['recommended_limit']\n[sweep.grid]\nk_front = [1.0e5]\n", [], "need a [speed_limit] section"),
 ])
 def test_cli_bad_input_is_one_line_exit_2_and_the_store_untouched(tmp_path, extra, args, message):
     store = tmp_path / "store"

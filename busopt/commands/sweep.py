@@ -14,7 +14,7 @@ from ..humps import catalogue_names, standard_hump
 from ..load_cases import preset_load_cases
 from ..road import Profile, Route
 from ..outputs import default_output_path
-from ..sensitivity.parameters import perturbed, resolve_parameters
+from ..sensitivity.parameters import available_parameters, perturbed, resolve_parameters
 from ..sensitivity.samples import default_criteria
 from ..speed_limit import check_scan_size
 from ..validation import check_on_body
@@ -74,6 +74,11 @@ def _road_fields(cfg, spec) -> tuple:
         raise ParameterError(f"sweep: {names[0]} is a field of the road feature, but the config has {count}; "
                              "road fields need one [road] of one feature")
     route = cfg.routes[0]
+    fields = [p.name for p in available_parameters(cfg.bus, route, cfg.model, 1.0) if p.kind == "road"]
+    for name in names:
+        if name not in fields:
+            raise ParameterError(f"sweep: {name} is not a field of the road ({route.names[0]}); allowed: "
+                                 f"{', '.join(fields) or 'none (a measured profile has no dimension)'}")
     found = resolve_parameters(names, cfg.bus, route, cfg.model, 1.0, "sweep parameters")
     for parameter in found:
         for where, value in _values_of(spec, parameter.name):
