@@ -468,6 +468,18 @@ def test_the_cluster_gives_the_in_process_rows_bit_for_bit(tmp_path, cluster):
     _same_rows(frame, load(tmp_path / "local"))
 
 
+def test_the_cluster_gives_road_field_and_limit_rows_bit_for_bit(tmp_path, cluster):
+    """Rows of road fields (a route per row group, pickled with the problem) and limit searches
+    (the search pickled with the problem) on the 2 workers, against in process."""
+    for name, text in (("fields", ROAD_FIELDS.replace("[sweep]", "[sweep]\nchunk = 2")),
+                       ("limits", LIMITS.replace("[sweep]", "[sweep]\nchunk = 2"))):
+        cfg = _config(tmp_path, text, f"{name}.toml")
+        summary = _run(cfg, tmp_path / f"{name}-cluster", engine=cluster)
+        assert summary.chunks == 2 and summary.failed == (2 if name == "limits" else 0)
+        _run(cfg, tmp_path / f"{name}-local")
+        _same_rows(load(tmp_path / f"{name}-cluster"), load(tmp_path / f"{name}-local"))
+
+
 def test_a_worker_killed_mid_run_loses_nothing(tmp_path, cluster):
     import os
 
