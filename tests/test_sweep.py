@@ -263,19 +263,35 @@ def test_road_fields_as_sweep_parameters_match_the_exact_crossing_of_that_road(t
                                                                                 [0.04, 8.0], [0.04, 10.6]]
     assert (frame["status"] == "ok").all()
     bus = Bus.yutong_zk6105()
-    for _, row in frame.iterrows():
+    outputs = ["seat@0.0.peak_acceleration", "front_axle.peak_deflection"]
+    for i in (0, 3):  # the exact peaks are refined between samples: 201 a phase give them to 1e-13
+        row = frame.iloc[i]
         exact = exact_halfcar(bus.mass, bus.pitch_inertia, bus.cg_to_front_axle, bus.cg_to_rear_axle, bus.k_front,
                               bus.k_rear, bus.c_front, bus.c_rear, h=row["road.amplitude"], s=row["road.wavelength"],
-                              section_length=row["road.wavelength"], v=6.0, tail=TAIL)
-        peaks = exact_peaks(exact)
-        assert row["seat@0.0.peak_acceleration"] == pytest.approx(peaks["front_axle_acceleration"], rel=1e-6)
-        assert row["front_axle.peak_deflection"] == pytest.approx(peaks["front_axle_deflection"], rel=1e-6)
+                              section_length=row["road.wavelength"], v=6.0, tail=TAIL, n_per_phase=201)
+        peaks = exact_peaks(exact, quantities=("front_axle_acceleration", "front_axle_deflection"))
+        np.testing.assert_allclose(row[outputs].to_numpy(float), list(peaks.values()), rtol=1e-6)
+    # The model is linear in the road height: rows 1 and 2 are rows 3 and 0 at half and twice the amplitude.
+    values = frame[outputs].to_numpy()
+    np.testing.assert_allclose(values[[1, 2]], values[[3, 0]] * [[0.5], [2.0]], rtol=1e-6)
     hump = ("[road]\ntype = 'hump'\nheight = 0.075\nchord = 3.7\n[run]\ntail = 5.0\n[sweep]\n"
             "outputs = ['peak_deflection@rear_axle']\n[sweep.grid]\n'road.height' = [0.05]\nspeed = [5.0]\n")
     _run(_config(tmp_path, hump, "hump.toml"), tmp_path / "hump")
     got = load(tmp_path / "hump")["rear_axle.peak_deflection"][0]
     direct = simulate(bus, Route.single(Hump(0.05, 3.7)), 5.0, tail=5.0).peak("rear_axle", "deflection")
     assert got == pytest.approx(direct, rel=1e-6)
+
+
+def test_sampled_road_fields_valid_alone_but_not_together_fail_that_row(tmp_path):
+    (tmp_path / "rows.csv").write_text("road.height,road.chord\n0.05,3.7\n1.0,1.5\n")
+    text = ("[road]\ntype = 'hump'\nheight = 0.075\nchord = 3.7\n[run]\ntail = 5.0\nspeeds = [5.0]\n[sweep]\n"
+            "outputs = ['peak_deflection@rear_axle']\n[sweep.samples]\nmethod = 'csv'\nfile = 'rows.csv'\n")
+    summary = _run(_config(tmp_path, text), tmp_path / "store")
+    frame = load(tmp_path / "store")
+    assert summary.failed == 1 and frame["status"].tolist() == ["ok", "failed"]
+    assert frame["error"][1] == ("ParameterError: road.height = 1.0 m must not exceed half the chord (0.75 m) for a "
+                                 "circular-arc hump")
+    assert frame["rear_axle.peak_deflection"][0] > 0 and np.isnan(frame["rear_axle.peak_deflection"][1])
 
 
 TWO_FEATURES = ROAD_FIELDS.replace('type = "cosine-section"\namplitude = 0.03\nwavelength = 10.6\nperiods = 1\n',

@@ -4,6 +4,7 @@ resumable Parquet store (``busopt sweep``).
 - :mod:`~busopt.sweep.spec`: the ``[sweep]`` section (grids, samples, outputs) and its rows.
 - :mod:`~busopt.sweep.engine`: what a row computes (:class:`SweepProblem`), chunks evaluated in
   process, on a LocalCluster or on an existing scheduler; failed rows recorded.
+- :mod:`~busopt.sweep.limits`: a speed-limit search per row (``recommended_limit`` outputs).
 - :mod:`~busopt.sweep.store`: one Parquet file per chunk, written atomically; the manifest.
 - :mod:`~busopt.sweep.run`: :func:`run_sweep`, progress and the summary.
 

@@ -1,8 +1,10 @@
 """The ``[sweep]`` section: which parameters vary (a grid or samples), which outputs each row gets.
 
 A sweep is a table of rows, one crossing per row and road: each row sets some :class:`Bus` fields
-and the speed, the other fields keep the config's bus; a grid may also name roads (catalogue humps
-or profile files: ``road``) and load cases (``load_case``), a row holding the index of its name. The rows come from a grid (the Cartesian
+and the speed, the other fields keep the config's bus; ``road.<field>`` columns set a field of the
+config's single road feature; a grid may also name roads (catalogue humps or profile files:
+``road``) and load cases (``load_case``), a row holding the index of its name. With the outputs
+of :data:`LIMIT_OUTPUTS` each row is a speed-limit search instead (no speed column). The rows come from a grid (the Cartesian
 product of each parameter's values, the last parameter varying fastest) or from samples (uniform
 random with a seed, the unscrambled Sobol sequence (SALib's points), or a CSV file of rows). Without
 ``speed`` among the parameters, every row is crossed with ``run.speeds`` (speed varies fastest).
@@ -17,6 +19,7 @@ random with a seed, the unscrambled Sobol sequence (SALib's points), or a CSV fi
     k_front = { linspace = [1.0e5, 2.0e5, 5] }   # N/m
     k_rear = { geomspace = [1.0e5, 4.0e5, 3] }
     speed = [4.0, 8.0]                           # m/s, a plain list of values
+    # "road.height" = [0.05, 0.075]              # m, a field of the [road] feature (not with road names)
     road = ["uk-round-top-75", "bump.csv"]       # names: catalogue humps, profile files
     load_case = ["empty", "full"]                # names: the preset's load cases
 
