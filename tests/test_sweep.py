@@ -361,12 +361,44 @@ def test_speed_limits_per_row_equal_the_speed_limit_search_of_that_bus_and_road(
         with pytest.raises(ParameterError) as err:
             problem_of(load_config(_config(tmp_path, text, "bad.toml")))
         assert message in str(err.value)
-    for table, message in (({"grid": {"speed": [4.0]}, "outputs": ["recommended_limit"]}, "speed is what the "
-                            "speed-limit outputs"),
-                           ({"grid": {"mass": [1e4]}, "outputs": ["recommended_limit", "vdv@1.0"]}, "mixes speed-limit "
-                            "outputs")):
+    for table, message in (({"grid": {"speed": [4.0]}, "outputs": ["recommended_limit"]}, "are a search per "
+                            "row over its own speeds"),
+                           ({"grid": {"mass": [1e4]}, "outputs": ["recommended_limit", "vdv@1.0"]}, "mixes limit "
+                            "outputs"),
+                           ({"grid": {"mass": [1e4]}, "outputs": ["optimum.k_front", "recommended_limit"]}, "mixes "
+                            "limit outputs")):
         with pytest.raises(ParameterError, match=message):
             SweepSpec.from_table(table)
+
+
+OPTIMA = BASE + """speeds = [6.0]
+[optimize]
+starts = 1
+scan_points = 5
+[sweep]
+outputs = ["optimum.objective", "optimum.k_front", "optimum.k_rear"]
+[sweep.grid]
+mass = [11000.0, 13000.0]
+"""
+
+
+def test_an_optimisation_per_row_equals_optimize_called_directly(tmp_path):
+    from busopt.optimize import optimize
+
+    cfg = load_config(_config(tmp_path, OPTIMA))
+    _run(_config(tmp_path, OPTIMA), tmp_path / "store")
+    frame = load(tmp_path / "store")
+    assert (frame["status"] == "ok").all() and len(frame) == 2
+    for _, row in frame.iterrows():
+        want = optimize(cfg.bus.replace(mass=row["mass"]), cfg.routes, cfg.speeds, cfg.optimize, model=cfg.model,
+                        tail=cfg.tail, options=cfg.options, criterion=cfg.criterion, seats=cfg.seats)
+        assert want.success
+        assert row[["optimum.objective", "optimum.k_front", "optimum.k_rear"]].tolist() == [want.objective,
+                                                                                         want.k_front, want.k_rear]
+    with pytest.raises(ParameterError) as err:
+        problem_of(load_config(_config(tmp_path, OPTIMA.replace("[optimize]\nstarts = 1\nscan_points = 5\n", ""),
+                                       "bad.toml")))
+    assert "sweep.outputs optimum.objective, optimum.k_front, optimum.k_rear need an [optimize] section" in str(err.value)
 
 
 def test_resume_skips_stored_chunks_and_a_left_over_temporary(tmp_path):

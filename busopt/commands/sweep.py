@@ -19,7 +19,8 @@ from ..sensitivity.samples import default_criteria
 from ..speed_limit import check_scan_size
 from ..validation import check_on_body
 from ..sweep import Store, SweepProblem, load as load_store, open_engine, run_sweep, sweep_config
-from ..sweep.limits import LimitSearch
+from ..sweep.limits import LimitSearch, check_columns
+from ..sweep.optima import Optimisation
 from ..sweep.spec import SpecRows
 from .common import load, progress
 
@@ -39,26 +40,31 @@ def problem_of(cfg):
     rows = SpecRows(spec, cfg.speeds)
     columns = rows.names
     metric = cfg.criterion.metric if cfg.criterion.metric in ("peak", "weighted_rms", "vdv") else "peak"
-    criteria = () if spec.limits else spec.outputs or default_criteria(cfg.seat_positions, metric)
+    criteria = () if spec.search else spec.outputs or default_criteria(cfg.seat_positions, metric)
     choices = tuple((name, names, _variants(cfg, name, names)) for name, names in spec.labels().items())
     problem = SweepProblem(cfg.bus, tuple(cfg.routes), columns, tuple(criteria), cfg.model, cfg.tail, cfg.options,
-                           choices=choices, road_fields=_road_fields(cfg, spec), limits=_limits(cfg, spec))
+                           choices=choices, road_fields=_road_fields(cfg, spec), search=_search(cfg, spec))
     return problem, rows, spec.chunk
 
 
-def _limits(cfg, spec):
-    """The limit search of a speed-limit sweep (None otherwise): it needs ``[speed_limit]``."""
-    if not spec.limits:
+def _search(cfg, spec):
+    """The search of each row: a limit search (it needs ``[speed_limit]``), an optimisation (it
+    needs ``[optimize]``), or None (a crossing per row)."""
+    if spec.search is None:
         return None
+    check_columns(spec.parameters)
+    if spec.search == "optimum":
+        if "optimize" not in cfg.extra:
+            raise ParameterError(f"sweep.outputs {', '.join(spec.outputs)} need an [optimize] section (the "
+                                 "objective, bounds and constraints of each row's optimisation)")
+        return Optimisation(spec.outputs, cfg.optimize, cfg.criterion, cfg.seats, tuple(cfg.speeds))
     if "speed_limit" not in cfg.extra:
         raise ParameterError(f"sweep.outputs {', '.join(spec.outputs)} need a [speed_limit] section (v_min, v_max, "
                              "and the criterion: metric and limit, else [comfort]'s)")
     check_scan_size(cfg.speed_limit)
     seats = cfg.speed_limit.seats if cfg.speed_limit.seats is not None else cfg.seat_positions
     check_on_body(seats, cfg.bus.body_range, "speed_limit.seats", range_unit="m")
-    search = LimitSearch(spec.outputs, cfg.speed_limit, cfg.criterion, cfg.seat_positions)
-    search.check(spec.parameters)
-    return search
+    return LimitSearch(spec.outputs, cfg.speed_limit, cfg.criterion, cfg.seat_positions)
 
 
 def _road_fields(cfg, spec) -> tuple:

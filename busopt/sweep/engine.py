@@ -104,8 +104,8 @@ class SweepProblem:
         per name for ``load_case``; a row holds the index of its name in that column.
     road_fields : tuple of busopt.sensitivity.parameters.Parameter
         The ``road.<field>`` columns (of the single route's single feature), in column order.
-    limits : busopt.sweep.limits.LimitSearch or None
-        A speed-limit sweep: each row is a limit search (its outputs), not a crossing.
+    search : busopt.sweep.limits.LimitSearch, busopt.sweep.optima.Optimisation or None
+        Each row is a speed-limit search or an optimisation (its outputs), not a crossing.
     """
 
     bus: Bus
@@ -118,7 +118,7 @@ class SweepProblem:
     speed: float | None = None
     choices: tuple = ()
     road_fields: tuple = ()
-    limits: object = None
+    search: object = None
 
     @property
     def grouping(self) -> list:
@@ -161,8 +161,8 @@ class SweepProblem:
 
     def outputs(self) -> tuple:
         """The label of each output column (a limit search's, or the crossing sampler's)."""
-        if self.limits is not None:
-            return self.limits.outputs(self.routes)
+        if self.search is not None:
+            return self.search.outputs(self.routes)
         return sampler(self).outputs
 
     def payload(self) -> bytes:
@@ -181,7 +181,7 @@ class SweepProblem:
                 "roads_sha256": fingerprint(self.routes),
                 **({"choices": {c: list(names) for c, names, _ in self.choices},
                     "choices_sha256": fingerprint(self.choices)} if self.choices else {}),
-                **({"limits": self.limits.describe()} if self.limits is not None else {})}
+                **({"search": self.search.describe()} if self.search is not None else {})}
 
     def key(self) -> str:
         """SHA-256 of :meth:`describe`: the cache key of the built functions in every process."""
@@ -248,12 +248,12 @@ def evaluate_chunk(problem: SweepProblem, X: np.ndarray) -> ChunkResult:
     Rows are grouped by their road, load case and road fields (:meth:`SweepProblem.groups`; a
     group whose road fields make no valid feature is failed); in a group the ordinary rows are
     evaluated together (stacked); a row whose body frequency is beyond :data:`MAX_FREQUENCY`
-    [Hz], and every row of a batch that failed, alone. A limit sweep's rows are limit searches
-    (:class:`busopt.sweep.limits.LimitSearch`).
+    [Hz], and every row of a batch that failed, alone. A search sweep's rows are limit searches
+    or optimisations (:class:`busopt.sweep.limits.LimitSearch`, :class:`busopt.sweep.optima.Optimisation`).
     """
     started, cpu = time.perf_counter(), time.process_time()
     values, errors = np.full((X.shape[0], len(problem.outputs())), np.nan), [""] * X.shape[0]
-    evaluate = problem.limits.evaluate if problem.limits is not None else _evaluate_rows
+    evaluate = problem.search.evaluate if problem.search is not None else _evaluate_rows
     for key, rows in problem.groups(X):
         try:
             variant = problem if key is None else problem.variant(key)

@@ -22,7 +22,7 @@ from ..speed_limit import road_names, speed_limits
 from ..speed_limit_settings import SpeedLimitSettings
 from .engine import ROW_ERRORS, row_error
 
-__all__ = ["LimitSearch", "row_bus"]
+__all__ = ["LimitSearch", "row_bus", "check_columns"]
 
 _WHEELBASE_PAIR = ("cg_to_front_axle", "cg_to_rear_axle")
 
@@ -57,12 +57,6 @@ class LimitSearch:
         return {"outputs": list(self.names), "speed_limit": dataclasses.asdict(self.settings),
                 "criterion": self.settings.criterion(self.criterion).describe(), "seats": list(self.seats)}
 
-    def check(self, parameters) -> None:
-        """One-line ParameterError for columns a limit row cannot set (both CG distances)."""
-        if all(name in parameters for name in _WHEELBASE_PAIR):
-            raise ParameterError("sweep: vary cg_to_front_axle or cg_to_rear_axle, not both (the wheelbase is fixed; "
-                                 "the other follows)")
-
     def evaluate(self, problem, X: np.ndarray) -> tuple[np.ndarray, list]:
         """Values ``(n, K)`` and error texts ('' where found) of rows ``X`` of one road and bus
         (``problem``: a :class:`busopt.sweep.engine.SweepProblem` variant, columns Bus fields)."""
@@ -85,6 +79,13 @@ class LimitSearch:
 def _value(road, name: str) -> float:
     value = getattr(road, name)
     return np.nan if value is None else float(value)
+
+
+def check_columns(parameters) -> None:
+    """One-line ParameterError for columns a search row cannot set (both CG distances)."""
+    if all(name in parameters for name in _WHEELBASE_PAIR):
+        raise ParameterError("sweep: vary cg_to_front_axle or cg_to_rear_axle, not both (the wheelbase is fixed; "
+                             "the other follows)")
 
 
 def row_bus(bus: Bus, parameters, row) -> Bus:

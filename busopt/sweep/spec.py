@@ -4,7 +4,8 @@ A sweep is a table of rows, one crossing per row and road: each row sets some :c
 and the speed, the other fields keep the config's bus; ``road.<field>`` columns set a field of the
 config's single road feature; a grid may also name roads (catalogue humps or profile files:
 ``road``) and load cases (``load_case``), a row holding the index of its name. With the outputs
-of :data:`LIMIT_OUTPUTS` each row is a speed-limit search instead (no speed column). The rows come from a grid (the Cartesian
+of :data:`LIMIT_OUTPUTS` (:data:`OPTIMUM_OUTPUTS`) each row is a speed-limit search (an
+optimisation) instead (no speed column). The rows come from a grid (the Cartesian
 product of each parameter's values, the last parameter varying fastest) or from samples (uniform
 random with a seed, the unscrambled Sobol sequence (SALib's points), or a CSV file of rows). Without
 ``speed`` among the parameters, every row is crossed with ``run.speeds`` (speed varies fastest).
@@ -47,7 +48,7 @@ from ..sensitivity.samples import Criterion
 from ..validation import check_keys, choice, number, pair, whole
 from ..validity import check_speed
 
-__all__ = ["SweepSpec", "CHOICES", "LIMIT_OUTPUTS", "ROAD_PREFIX", "parse_output", "sweep_rows", "Rows", "ArrayRows",
+__all__ = ["SweepSpec", "CHOICES", "LIMIT_OUTPUTS", "OPTIMUM_OUTPUTS", "ROAD_PREFIX", "parse_output", "sweep_rows", "Rows", "ArrayRows",
            "SpecRows", "DEFAULT_CHUNK"]
 
 #: Rows per task: the per-task overhead of Dask is ~2 ms, a chunk of 64 crossings takes ~0.1-1 s.
@@ -63,6 +64,11 @@ CHOICES = {"road": "catalogue humps of `busopt humps --list`, or profile CSV fil
 #: is already uncomfortable: the row is then ``failed`` with the search's message) and the
 #: criterion at ``v_min`` (the criterion's unit).
 LIMIT_OUTPUTS = ("recommended_limit", "criterion_at_v_min")
+#: Outputs of an optimisation sweep (one :func:`busopt.optimize.optimize` per row, under
+#: ``[optimize]``): the objective (its unit) and the design found [N/m, N s/m].
+OPTIMUM_OUTPUTS = ("optimum.objective", "optimum.k_front", "optimum.k_rear", "optimum.c_front", "optimum.c_rear")
+#: The outputs that make each row a search (no speed column, not crossed with speeds), by kind.
+SEARCH_OUTPUTS = {"limit": LIMIT_OUTPUTS, "optimum": OPTIMUM_OUTPUTS}
 #: A road feature field as a parameter: ``road.<field>`` of the config's single road feature, the
 #: name of :mod:`busopt.sensitivity.parameters` (checked against the road when the sweep is set up).
 ROAD_PREFIX = "road."
@@ -109,9 +115,12 @@ class SweepSpec:
     chunk: int = DEFAULT_CHUNK
 
     @property
-    def limits(self) -> bool:
-        """A speed-limit sweep: each row is a limit search (no speed column, not crossed with speeds)."""
-        return bool(self.outputs) and isinstance(self.outputs[0], str)
+    def search(self) -> str | None:
+        """``limit`` or ``optimum`` when each row is a search (no speed column, not crossed with
+        speeds: :data:`SEARCH_OUTPUTS`), else None (a crossing per row)."""
+        if not self.outputs or not isinstance(self.outputs[0], str):
+            return None
+        return next(kind for kind, names in SEARCH_OUTPUTS.items() if self.outputs[0] in names)
 
     @property
     def road_fields(self) -> tuple:
@@ -144,22 +153,23 @@ class SweepSpec:
             spec = cls(names, grid=grid, outputs=outputs, chunk=chunk)
         else:
             spec = dataclasses.replace(_samples(table["samples"], base_dir), outputs=outputs, chunk=chunk)
-        if spec.limits and "speed" in spec.parameters:
-            raise ParameterError(f"sweep: speed is what the speed-limit outputs ({', '.join(spec.outputs)}) search "
-                                 "for, so it cannot be a parameter of their sweep")
+        if spec.search and "speed" in spec.parameters:
+            raise ParameterError(f"sweep: the outputs {', '.join(spec.outputs)} are a search per row over its own "
+                                 "speeds ([speed_limit], [optimize]), so speed cannot be a parameter of their sweep")
         return spec
 
 
 def _outputs(texts: list) -> tuple:
-    """The outputs: all criteria of a crossing, or all speed-limit outputs (distinct)."""
-    limits = [t for t in texts if t in LIMIT_OUTPUTS]
-    if limits and len(limits) != len(texts):
-        raise ParameterError(f"sweep.outputs mixes speed-limit outputs ({', '.join(LIMIT_OUTPUTS)}) with crossing "
-                             "outputs (QUANTITY@POINT): a row is one limit search or one crossing; make two sweeps")
-    if limits:
-        if len(set(limits)) != len(limits):
-            raise ParameterError(f"sweep.outputs names an output twice: {', '.join(limits)}")
-        return tuple(limits)
+    """The outputs: all criteria of a crossing, or all outputs of one search kind (distinct)."""
+    for kind, names in SEARCH_OUTPUTS.items():
+        found = [t for t in texts if t in names]
+        if found and len(found) != len(texts):
+            raise ParameterError(f"sweep.outputs mixes {kind} outputs ({', '.join(names)}) with others: a row is one "
+                                 "crossing, one limit search or one optimisation; make two sweeps")
+        if found:
+            if len(set(found)) != len(found):
+                raise ParameterError(f"sweep.outputs names an output twice: {', '.join(found)}")
+            return tuple(found)
     return tuple(parse_output(text) for text in texts)
 
 
@@ -167,7 +177,7 @@ def parse_output(text) -> Criterion:
     """``QUANTITY@POINT`` (``peak_acceleration@9.0``, ``peak_deflection@front_axle``) as a Criterion."""
     if not isinstance(text, str) or text.count("@") != 1:
         raise ParameterError(f"sweep.outputs: {text!r} is not QUANTITY@POINT (e.g. peak_acceleration@9.0) "
-                             f"nor one of {', '.join(LIMIT_OUTPUTS)}")
+                             f"nor one of {', '.join(LIMIT_OUTPUTS + OPTIMUM_OUTPUTS)}")
     quantity, point = text.split("@")
     if quantity != "peak_deflection":
         try:
@@ -362,7 +372,7 @@ class SpecRows(Rows):
 
     def __init__(self, spec: SweepSpec, speeds=()):
         self.spec, self.speeds = spec, np.asarray(speeds, dtype=float).ravel()
-        self.crossed = "speed" not in spec.parameters and not spec.limits
+        self.crossed = "speed" not in spec.parameters and not spec.search
         self.names = spec.parameters + (("speed",) if self.crossed else ())
         if spec.grid is not None:
             base = math.prod(len(axis) for axis in spec.grid)
