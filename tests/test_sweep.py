@@ -240,6 +240,167 @@ def test_roads_and_load_cases_as_sweep_parameters(tmp_path):
             problem_of(load_config(_config(tmp_path, bad, "bad.toml")))
 
 
+ROAD_FIELDS = BASE + """
+[sweep]
+outputs = ["peak_acceleration@0.0", "peak_deflection@front_axle"]
+[sweep.grid]
+road.amplitude = [0.02, 0.04]                 # unquoted: TOML's table road = {amplitude = ...}
+"road.wavelength" = [8.0, 10.6]
+speed = [6.0]
+"""
+
+
+def test_road_fields_as_sweep_parameters_match_the_exact_crossing_of_that_road(tmp_path):
+    """Each road.amplitude x road.wavelength row (a row alone: its own road) against the
+    matrix-exponential crossing of that cosine section (tests/exact.py), rel 1e-6; a Watts hump's
+    road.height row against busopt.simulate of the hump built directly."""
+    from busopt.road import Hump, Route
+    from busopt.simulate import simulate
+
+    _run(_config(tmp_path, ROAD_FIELDS), tmp_path / "store")
+    frame = load(tmp_path / "store")
+    assert frame[["road.amplitude", "road.wavelength"]].to_numpy().tolist() == [[0.02, 8.0], [0.02, 10.6],
+                                                                                [0.04, 8.0], [0.04, 10.6]]
+    assert (frame["status"] == "ok").all()
+    bus = Bus.yutong_zk6105()
+    outputs = ["seat@0.0.peak_acceleration", "front_axle.peak_deflection"]
+    for i in (0, 3):  # the exact peaks are refined between samples: 201 a phase give them to 1e-13
+        row = frame.iloc[i]
+        exact = exact_halfcar(bus.mass, bus.pitch_inertia, bus.cg_to_front_axle, bus.cg_to_rear_axle, bus.k_front,
+                              bus.k_rear, bus.c_front, bus.c_rear, h=row["road.amplitude"], s=row["road.wavelength"],
+                              section_length=row["road.wavelength"], v=6.0, tail=TAIL, n_per_phase=201)
+        peaks = exact_peaks(exact, quantities=("front_axle_acceleration", "front_axle_deflection"))
+        np.testing.assert_allclose(row[outputs].to_numpy(float), list(peaks.values()), rtol=1e-6)
+    # The model is linear in the road height: rows 1 and 2 are rows 3 and 0 at half and twice the amplitude.
+    values = frame[outputs].to_numpy()
+    np.testing.assert_allclose(values[[1, 2]], values[[3, 0]] * [[0.5], [2.0]], rtol=1e-6)
+    hump = ("[road]\ntype = 'hump'\nheight = 0.075\nchord = 3.7\n[run]\ntail = 5.0\n[sweep]\n"
+            "outputs = ['peak_deflection@rear_axle']\n[sweep.grid]\n'road.height' = [0.05]\nspeed = [5.0]\n")
+    _run(_config(tmp_path, hump, "hump.toml"), tmp_path / "hump")
+    got = load(tmp_path / "hump")["rear_axle.peak_deflection"][0]
+    direct = simulate(bus, Route.single(Hump(0.05, 3.7)), 5.0, tail=5.0).peak("rear_axle", "deflection")
+    assert got == pytest.approx(direct, rel=1e-6)
+
+
+def test_sampled_road_fields_valid_alone_but_not_together_fail_that_row(tmp_path):
+    (tmp_path / "rows.csv").write_text("road.height,road.chord\n0.05,3.7\n1.0,1.5\n")
+    text = ("[road]\ntype = 'hump'\nheight = 0.075\nchord = 3.7\n[run]\ntail = 5.0\nspeeds = [5.0]\n[sweep]\n"
+            "outputs = ['peak_deflection@rear_axle']\n[sweep.samples]\nmethod = 'csv'\nfile = 'rows.csv'\n")
+    summary = _run(_config(tmp_path, text), tmp_path / "store")
+    frame = load(tmp_path / "store")
+    assert summary.failed == 1 and frame["status"].tolist() == ["ok", "failed"]
+    assert frame["error"][1] == ("ParameterError: road.height = 1.0 m must not exceed half the chord (0.75 m) for a "
+                                 "circular-arc hump")
+    assert frame["rear_axle.peak_deflection"][0] > 0 and np.isnan(frame["rear_axle.peak_deflection"][1])
+
+
+TWO_FEATURES = ROAD_FIELDS.replace('type = "cosine-section"\namplitude = 0.03\nwavelength = 10.6\nperiods = 1\n',
+                                  "features = [{type = 'hump', height = 0.075, chord = 3.7},\n"
+                                  "            {type = 'hump', height = 0.075, chord = 3.7, position = 30.0}]\n")
+TWO_ROADS = ROAD_FIELDS.replace("[road]\n", "[[roads]]\nname = 'a'\n").replace(
+    "[run]", "[[roads]]\nname = 'b'\ntype = 'hump'\nheight = 0.075\nchord = 3.7\n[run]")
+
+
+@pytest.mark.parametrize("text, message", [
+    (ROAD_FIELDS.replace("road.amplitude", "road.height"), "sweep: road.height is not a field of the road "
+     "(cosine-section); allowed: road.amplitude, road.wavelength"),
+    (TWO_FEATURES, "sweep: road.amplitude is a field of the road feature, but the config has 2 features"),
+    (TWO_ROADS, "is a field of the road feature, but the config has 2 roads; road fields need one [road]"),
+    (ROAD_FIELDS.replace("[0.02, 0.04]", "[0.02, -0.04]"), "sweep.grid.road.amplitude: road.amplitude = -0.04 m "
+     "must be > 0"),
+    (ROAD_FIELDS.replace("speed = [6.0]", "road = ['uk-round-top-75']").replace("road.amplitude =", '"road.amplitude" ='),
+     "which sweep.grid.road replaces"),
+])
+def test_bad_road_fields_are_one_line_errors(tmp_path, text, message):
+    with pytest.raises(ParameterError) as err:
+        problem_of(load_config(_config(tmp_path, text)))
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+LIMITS = BASE + """
+[speed_limit]
+v_min = 2.0
+v_max = 14.0
+scan_step = 0.5
+[sweep]
+outputs = ["recommended_limit", "criterion_at_v_min"]
+[sweep.grid]
+k_front = [1.5e5, 3.0e5]
+road.amplitude = [0.03, 0.2]
+"""
+
+
+def test_speed_limits_per_row_equal_the_speed_limit_search_of_that_bus_and_road(tmp_path):
+    """Every row against busopt.speed_limit.speed_limits called directly for the row's bus and
+    road; the 0.2 m road is uncomfortable at v_min: failed, with the search's own message."""
+    import dataclasses
+
+    from busopt.speed_limit import speed_limits
+
+    cfg = load_config(_config(tmp_path, LIMITS))
+    _run(_config(tmp_path, LIMITS), tmp_path / "store")
+    frame = load(tmp_path / "store")
+    assert list(frame.columns) == ["row", "k_front", "road.amplitude", "recommended_limit", "criterion_at_v_min",
+                                   "status", "error"]
+    assert frame["status"].tolist() == ["ok", "failed", "ok", "failed"]
+    for _, row in frame.iterrows():
+        feature = dataclasses.replace(cfg.route.features[0][1], amplitude=row["road.amplitude"])
+        route = dataclasses.replace(cfg.route, features=((cfg.route.features[0][0], feature),))
+        want = speed_limits(cfg.bus.replace(k_front=row["k_front"]), [route], cfg.speed_limit, model=cfg.model,
+                            tail=cfg.tail, options=cfg.options, criterion=cfg.criterion, seats=cfg.seat_positions)
+        road = want.roads[0]
+        assert row["criterion_at_v_min"] == road.criterion_at_v_min
+        if want.success:
+            assert row["recommended_limit"] == road.recommended_limit and 2.0 < road.recommended_limit < 14.0
+        else:
+            assert np.isnan(row["recommended_limit"]) and row["error"] == want.message
+            assert "already at v_min = 2 m/s" in row["error"]
+    without = LIMITS.replace("[speed_limit]\nv_min = 2.0\nv_max = 14.0\nscan_step = 0.5\n", "")
+    for text, message in ((without, "sweep.outputs recommended_limit, criterion_at_v_min need a [speed_limit] "
+                                    "section"),):
+        with pytest.raises(ParameterError) as err:
+            problem_of(load_config(_config(tmp_path, text, "bad.toml")))
+        assert message in str(err.value)
+    for table, message in (({"grid": {"speed": [4.0]}, "outputs": ["recommended_limit"]}, "are a search per "
+                            "row over its own speeds"),
+                           ({"grid": {"mass": [1e4]}, "outputs": ["recommended_limit", "vdv@1.0"]}, "mixes limit "
+                            "outputs"),
+                           ({"grid": {"mass": [1e4]}, "outputs": ["optimum.k_front", "recommended_limit"]}, "mixes "
+                            "limit outputs")):
+        with pytest.raises(ParameterError, match=message):
+            SweepSpec.from_table(table)
+
+
+OPTIMA = BASE + """speeds = [6.0]
+[optimize]
+starts = 1
+scan_points = 5
+[sweep]
+outputs = ["optimum.objective", "optimum.k_front", "optimum.k_rear"]
+[sweep.grid]
+mass = [11000.0, 13000.0]
+"""
+
+
+def test_an_optimisation_per_row_equals_optimize_called_directly(tmp_path):
+    from busopt.optimize import optimize
+
+    cfg = load_config(_config(tmp_path, OPTIMA))
+    _run(_config(tmp_path, OPTIMA), tmp_path / "store")
+    frame = load(tmp_path / "store")
+    assert (frame["status"] == "ok").all() and len(frame) == 2
+    for _, row in frame.iterrows():
+        want = optimize(cfg.bus.replace(mass=row["mass"]), cfg.routes, cfg.speeds, cfg.optimize, model=cfg.model,
+                        tail=cfg.tail, options=cfg.options, criterion=cfg.criterion, seats=cfg.seats)
+        assert want.success
+        assert row[["optimum.objective", "optimum.k_front", "optimum.k_rear"]].tolist() == [want.objective,
+                                                                                         want.k_front, want.k_rear]
+    with pytest.raises(ParameterError) as err:
+        problem_of(load_config(_config(tmp_path, OPTIMA.replace("[optimize]\nstarts = 1\nscan_points = 5\n", ""),
+                                       "bad.toml")))
+    assert "sweep.outputs optimum.objective, optimum.k_front, optimum.k_rear need an [optimize] section" in str(err.value)
+
+
 def test_resume_skips_stored_chunks_and_a_left_over_temporary(tmp_path):
     cfg = _config(tmp_path, GRID)
     _run(cfg, tmp_path / "full")
@@ -303,6 +464,8 @@ def _listing(folder):
     ("[sweep.grid]\nk_front = [1.0e5]\n", ["--resume", "--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "1"],
      "cannot be reached within 1 s"),
     ("[sweep.grid]\nk_front = [1.0e5, 2.0e5]\n", ["--resume"], "was made from a different config"),
+    ("[sweep.grid]\nroad.chord = [3.0]\n", [], "sweep: road.chord is not a field of the road (cosine-section)"),
+    ("outputs = ['recommended_limit']\n[sweep.grid]\nk_front = [1.0e5]\n", [], "need a [speed_limit] section"),
 ])
 def test_cli_bad_input_is_one_line_exit_2_and_the_store_untouched(tmp_path, extra, args, message):
     store = tmp_path / "store"
@@ -351,6 +514,18 @@ def test_the_cluster_gives_the_in_process_rows_bit_for_bit(tmp_path, cluster):
     frame = load(tmp_path / "cluster")
     assert (frame["status"] == np.where(frame["mass"] < 1, "failed", "ok")).all()
     _same_rows(frame, load(tmp_path / "local"))
+
+
+def test_the_cluster_gives_road_field_and_limit_rows_bit_for_bit(tmp_path, cluster):
+    """Rows of road fields (a route per row group, pickled with the problem) and limit searches
+    (the search pickled with the problem) on the 2 workers, against in process."""
+    for name, text in (("fields", ROAD_FIELDS.replace("[sweep]", "[sweep]\nchunk = 2")),
+                       ("limits", LIMITS.replace("[sweep]", "[sweep]\nchunk = 2"))):
+        cfg = _config(tmp_path, text, f"{name}.toml")
+        summary = _run(cfg, tmp_path / f"{name}-cluster", engine=cluster)
+        assert summary.chunks == 2 and summary.failed == (2 if name == "limits" else 0)
+        _run(cfg, tmp_path / f"{name}-local")
+        _same_rows(load(tmp_path / f"{name}-cluster"), load(tmp_path / f"{name}-local"))
 
 
 def test_a_worker_killed_mid_run_loses_nothing(tmp_path, cluster):

@@ -1,8 +1,11 @@
 """The ``[sweep]`` section: which parameters vary (a grid or samples), which outputs each row gets.
 
 A sweep is a table of rows, one crossing per row and road: each row sets some :class:`Bus` fields
-and the speed, the other fields keep the config's bus; a grid may also name roads (catalogue humps
-or profile files: ``road``) and load cases (``load_case``), a row holding the index of its name. The rows come from a grid (the Cartesian
+and the speed, the other fields keep the config's bus; ``road.<field>`` columns set a field of the
+config's single road feature; a grid may also name roads (catalogue humps or profile files:
+``road``) and load cases (``load_case``), a row holding the index of its name. With the outputs
+of :data:`LIMIT_OUTPUTS` (:data:`OPTIMUM_OUTPUTS`) each row is a speed-limit search (an
+optimisation) instead (no speed column). The rows come from a grid (the Cartesian
 product of each parameter's values, the last parameter varying fastest) or from samples (uniform
 random with a seed, the unscrambled Sobol sequence (SALib's points), or a CSV file of rows). Without
 ``speed`` among the parameters, every row is crossed with ``run.speeds`` (speed varies fastest).
@@ -17,6 +20,7 @@ random with a seed, the unscrambled Sobol sequence (SALib's points), or a CSV fi
     k_front = { linspace = [1.0e5, 2.0e5, 5] }   # N/m
     k_rear = { geomspace = [1.0e5, 4.0e5, 3] }
     speed = [4.0, 8.0]                           # m/s, a plain list of values
+    # "road.height" = [0.05, 0.075]              # m, a field of the [road] feature (not with road names)
     road = ["uk-round-top-75", "bump.csv"]       # names: catalogue humps, profile files
     load_case = ["empty", "full"]                # names: the preset's load cases
 
@@ -44,7 +48,8 @@ from ..sensitivity.samples import Criterion
 from ..validation import check_keys, choice, number, pair, whole
 from ..validity import check_speed
 
-__all__ = ["SweepSpec", "CHOICES", "parse_output", "sweep_rows", "Rows", "ArrayRows", "SpecRows", "DEFAULT_CHUNK"]
+__all__ = ["SweepSpec", "CHOICES", "LIMIT_OUTPUTS", "OPTIMUM_OUTPUTS", "ROAD_PREFIX", "parse_output", "sweep_rows", "Rows", "ArrayRows",
+           "SpecRows", "DEFAULT_CHUNK"]
 
 #: Rows per task: the per-task overhead of Dask is ~2 ms, a chunk of 64 crossings takes ~0.1-1 s.
 DEFAULT_CHUNK = 64
@@ -54,6 +59,19 @@ MAX_ROWS = 100_000_000
 #: Parameters that take names, not numbers (grid only); a row holds the index of its name.
 CHOICES = {"road": "catalogue humps of `busopt humps --list`, or profile CSV files",
            "load_case": "load cases of the bus preset, e.g. empty, seated, full"}
+#: Outputs of a speed-limit sweep (one search of :func:`busopt.speed_limit.speed_limits` per row
+#: and road, under the ``[speed_limit]`` criterion): the recommended limit [m/s] (NaN when ``v_min``
+#: is already uncomfortable: the row is then ``failed`` with the search's message) and the
+#: criterion at ``v_min`` (the criterion's unit).
+LIMIT_OUTPUTS = ("recommended_limit", "criterion_at_v_min")
+#: Outputs of an optimisation sweep (one :func:`busopt.optimize.optimize` per row, under
+#: ``[optimize]``): the objective (its unit) and the design found [N/m, N s/m].
+OPTIMUM_OUTPUTS = ("optimum.objective", "optimum.k_front", "optimum.k_rear", "optimum.c_front", "optimum.c_rear")
+#: The outputs that make each row a search (no speed column, not crossed with speeds), by kind.
+SEARCH_OUTPUTS = {"limit": LIMIT_OUTPUTS, "optimum": OPTIMUM_OUTPUTS}
+#: A road feature field as a parameter: ``road.<field>`` of the config's single road feature, the
+#: name of :mod:`busopt.sensitivity.parameters` (checked against the road when the sweep is set up).
+ROAD_PREFIX = "road."
 #: Rows hashed at a time by :meth:`Rows.sha256` (3 MB of a 6-column sweep).
 HASH_BLOCK = 65_536
 
@@ -65,7 +83,8 @@ class SweepSpec:
     Attributes
     ----------
     parameters : tuple of str
-        Varied columns: Bus field names and ``speed`` (SI units).
+        Varied columns: Bus field names, ``speed``, ``road.<field>`` (SI units), ``road`` and
+        ``load_case`` (names, grid only).
     grid : tuple of tuple of float or None
         The values of each parameter (a grid sweep), else None.
     method : str or None
@@ -78,8 +97,9 @@ class SweepSpec:
         [lower, upper] of each parameter (``random``, ``sobol``), in its SI unit.
     csv_rows : tuple of tuple of float
         The rows of ``file`` (``csv``).
-    outputs : tuple of Criterion or None
-        None: the config's default criteria (:func:`busopt.sensitivity.samples.default_criteria`).
+    outputs : tuple of Criterion, tuple of str, or None
+        Criteria of a crossing; names of :data:`LIMIT_OUTPUTS` (a speed-limit sweep); None: the
+        config's default criteria (:func:`busopt.sensitivity.samples.default_criteria`).
     chunk : int
         Rows per task.
     """
@@ -93,6 +113,19 @@ class SweepSpec:
     csv_rows: tuple = ()
     outputs: tuple | None = None
     chunk: int = DEFAULT_CHUNK
+
+    @property
+    def search(self) -> str | None:
+        """``limit`` or ``optimum`` when each row is a search (no speed column, not crossed with
+        speeds: :data:`SEARCH_OUTPUTS`), else None (a crossing per row)."""
+        if not self.outputs or not isinstance(self.outputs[0], str):
+            return None
+        return next(kind for kind, names in SEARCH_OUTPUTS.items() if self.outputs[0] in names)
+
+    @property
+    def road_fields(self) -> tuple:
+        """The ``road.<field>`` parameters."""
+        return tuple(n for n in self.parameters if n.startswith(ROAD_PREFIX))
 
     def labels(self) -> dict:
         """``{parameter: names}`` of the grid's name parameters (``road``, ``load_case``)."""
@@ -114,17 +147,37 @@ class SweepSpec:
             if not isinstance(outputs, list) or not outputs:
                 raise ParameterError(f"sweep.outputs must be a non-empty list such as "
                                      f"[\"peak_acceleration@9.0\"], got {outputs!r}")
-            outputs = tuple(parse_output(text) for text in outputs)
+            outputs = _outputs(outputs)
         if "grid" in table:
             names, grid = _grid(table["grid"], base_dir)
-            return cls(names, grid=grid, outputs=outputs, chunk=chunk)
-        return dataclasses.replace(_samples(table["samples"], base_dir), outputs=outputs, chunk=chunk)
+            spec = cls(names, grid=grid, outputs=outputs, chunk=chunk)
+        else:
+            spec = dataclasses.replace(_samples(table["samples"], base_dir), outputs=outputs, chunk=chunk)
+        if spec.search and "speed" in spec.parameters:
+            raise ParameterError(f"sweep: the outputs {', '.join(spec.outputs)} are a search per row over its own "
+                                 "speeds ([speed_limit], [optimize]), so speed cannot be a parameter of their sweep")
+        return spec
+
+
+def _outputs(texts: list) -> tuple:
+    """The outputs: all criteria of a crossing, or all outputs of one search kind (distinct)."""
+    for kind, names in SEARCH_OUTPUTS.items():
+        found = [t for t in texts if t in names]
+        if found and len(found) != len(texts):
+            raise ParameterError(f"sweep.outputs mixes {kind} outputs ({', '.join(names)}) with others: a row is one "
+                                 "crossing, one limit search or one optimisation; make two sweeps")
+        if found:
+            if len(set(found)) != len(found):
+                raise ParameterError(f"sweep.outputs names an output twice: {', '.join(found)}")
+            return tuple(found)
+    return tuple(parse_output(text) for text in texts)
 
 
 def parse_output(text) -> Criterion:
     """``QUANTITY@POINT`` (``peak_acceleration@9.0``, ``peak_deflection@front_axle``) as a Criterion."""
     if not isinstance(text, str) or text.count("@") != 1:
-        raise ParameterError(f"sweep.outputs: {text!r} is not QUANTITY@POINT (e.g. peak_acceleration@9.0)")
+        raise ParameterError(f"sweep.outputs: {text!r} is not QUANTITY@POINT (e.g. peak_acceleration@9.0) "
+                             f"nor one of {', '.join(LIMIT_OUTPUTS + OPTIMUM_OUTPUTS)}")
     quantity, point = text.split("@")
     if quantity != "peak_deflection":
         try:
@@ -138,6 +191,8 @@ def _check_value(name: str, value, where: str) -> float:
     """One parameter value, checked as its Bus field (or as a speed)."""
     if name == "speed":
         return check_speed(value, f"{where}.speed")
+    if name.startswith(ROAD_PREFIX):  # a number here; checked as the feature's field with the road
+        return number(where, name, value, "m")
     return Bus.check_field(name, value, where)
 
 
@@ -145,9 +200,10 @@ def _check_name(name: str, where: str) -> None:
     fields = {f.name for f in dataclasses.fields(Bus)}
     if name in CHOICES and not where.startswith("sweep.grid"):
         raise ParameterError(f"{where}.{name}: {name} takes names, so it is a [sweep.grid] parameter only")
-    if name != "speed" and name not in fields and name not in CHOICES:
+    road_field = name.startswith(ROAD_PREFIX) and len(name) > len(ROAD_PREFIX)
+    if name != "speed" and name not in fields and name not in CHOICES and not road_field:
         raise ParameterError(f"{where}.{name} is not a sweep parameter; allowed: speed, {', '.join(CHOICES)}, "
-                             f"{', '.join(sorted(fields))}")
+                             f"road.FIELD (a field of the road feature), {', '.join(sorted(fields))}")
 
 
 def _choices(name: str, value, base_dir: Path) -> tuple:
@@ -187,9 +243,22 @@ def _axis(name: str, value) -> tuple:
     return tuple(_check_value(name, v, "sweep.grid") for v in value)
 
 
+def _dotted(table: dict) -> dict:
+    """``road.height = [...]`` written unquoted is TOML's table ``road = {height = [...]}``: as
+    ``"road.height"`` again (in place; ``road = [names]`` and ``{linspace = ...}`` are kept)."""
+    out = {}
+    for name, value in table.items():
+        if name + "." == ROAD_PREFIX and isinstance(value, dict) and not set(value) & {"values", "linspace", "geomspace"}:
+            out.update({ROAD_PREFIX + field: v for field, v in value.items()})
+        else:
+            out[name] = value
+    return out
+
+
 def _grid(table, base_dir: Path) -> tuple[tuple, tuple]:
     if not isinstance(table, dict) or not table:
         raise ParameterError(f"sweep.grid must be a non-empty table of parameters, got {table!r}")
+    table = _dotted(table)
     for name in table:
         _check_name(name, "sweep.grid")
     grid = tuple(_choices(name, value, base_dir) if name in CHOICES else _axis(name, value) for name, value in table.items())
@@ -218,6 +287,7 @@ def _samples(table, base_dir: Path) -> SweepSpec:
     ranges = table.get("ranges")
     if not isinstance(ranges, dict) or not ranges:
         raise ParameterError(f"sweep.samples.ranges must be a table of [lower, upper] per parameter, got {ranges!r}")
+    ranges = _dotted(ranges)
     bounds = []
     for name, value in ranges.items():
         _check_name(name, "sweep.samples.ranges")
@@ -302,7 +372,7 @@ class SpecRows(Rows):
 
     def __init__(self, spec: SweepSpec, speeds=()):
         self.spec, self.speeds = spec, np.asarray(speeds, dtype=float).ravel()
-        self.crossed = "speed" not in spec.parameters
+        self.crossed = "speed" not in spec.parameters and not spec.search
         self.names = spec.parameters + (("speed",) if self.crossed else ())
         if spec.grid is not None:
             base = math.prod(len(axis) for axis in spec.grid)
