@@ -37,7 +37,8 @@ speeds 1 to 20 m/s.
 
 ``busopt``
     ``speed_limits(bus, routes, SpeedLimitSettings())``: scan every 0.25 m/s in one thread-mapped batch,
-    then Illinois root finding on each crossing to 0.01 m/s.
+    then root finding on each crossing to 0.01 m/s (busopt.band_edges: per-seat estimates, Illinois and
+    bisection as safeguards).
 ``scipy``
     The same scan with ``solve_ivp`` (LSODA, rtol 1e-8), then ``scipy.optimize.brentq`` (xtol
     0.01) on each sign change.
