@@ -179,7 +179,7 @@ def test_post_optimal_rows_are_the_nlps_tyre_rows_and_the_directives_limits():
     assert sum(row["kind"].startswith("rf-") for row in po.rows) == 4
 
 
-@pytest.mark.slow  # ~30 min on the loaded shared machine: 16 re-solves, Newton refined (150-250 s a parameter)
+@pytest.mark.slow  # 183 s idle (~30 min on the loaded shared machine): 16 re-solves, Newton refined
 def test_post_optimal_derivatives_with_an_active_tyre_bound_match_re_solved_optima():
     """Free damping over the 50 mm hump at 8 m/s with ``dynamic_tyre_load_max = 0.4``: the front
     tyre row is active at the optimum (multiplier 1.72); every derivative against central
@@ -217,7 +217,10 @@ def test_post_optimal_derivatives_with_an_active_tyre_bound_match_re_solved_opti
 
     y0 = outputs(po.values)
     assert list(out.outputs) == ["k_front", "k_rear", "c_front", "c_rear", "ratio", "objective"]
-    assert np.allclose([out.optimum[o] for o in out.outputs], y0, rtol=1e-9)
+    # Two refined optima from two starts (sensitivities' own and x0): each Newton stalls at its
+    # residual (above: < 1e-7, measured 2e-9..2.4e-8), so they agree to ~that, not to 1e-9 (measured
+    # 7.6e-9 in k_front, 1.7e-8 in c_front; the assertion read 1e-9 and failed on every whole run).
+    assert np.allclose([out.optimum[o] for o in out.outputs], y0, rtol=1e-7)
     for j, name in enumerate(out.parameters):
         # The speed's active set holds only within ~1e-4 of it: at +-1e-4 the re-solves land on
         # another one (differences ~1e8 against a derivative of -1.1e5 N/m per m/s); at +-1e-6
