@@ -38,7 +38,7 @@ states = (("u_front", "m"), ("u_front_rate", "m/s"))
 accepts_dampers = False
 
 
-def _mass_and_stiffness(p) -> tuple:
+def mass_and_stiffness(p) -> tuple:
     """``(rho, M, K)`` of Eq. 11: the rear/front deflection ratio, modal mass and stiffness."""
     b, c = p.cg_to_front_axle, p.cg_to_rear_axle
     L = b + c
@@ -49,7 +49,7 @@ def _mass_and_stiffness(p) -> tuple:
 def equations(X, road: RoadInput, p) -> tuple:
     """Time derivative of ``[u_A, u_A']`` and the motion of both axle points (Eqs. 11, 13)."""
     u, du = X[0], X[1]
-    rho, M, K = _mass_and_stiffness(p)
+    rho, M, K = mass_and_stiffness(p)
 
     ddu = -K / M * (u - road.y_front)
 
@@ -66,7 +66,7 @@ def equations(X, road: RoadInput, p) -> tuple:
 
 def natural_frequencies(p) -> list:
     """The single mode ``omega^2 = K/M`` of Eq. 11 [Hz], given twice (lower = upper)."""
-    _, M, K = _mass_and_stiffness(p)
+    _, M, K = mass_and_stiffness(p)
     omega2 = K / M
     f = (ca.sqrt(omega2) if isinstance(omega2, (ca.MX, ca.SX)) else math.sqrt(omega2)) / (2 * math.pi)
     return [f, f]

@@ -39,14 +39,14 @@ def forcing_difference(road, p):
     """Consistent minus printed forcing of Eq. 11 per unit modal mass [m/s²]:
     ``ÿ_A − m (c ÿ_A + b ÿ_B)/(L M)`` (zero only if the road had no acceleration)."""
     b, c = p.cg_to_front_axle, p.cg_to_rear_axle
-    _, M, _ = paper._mass_and_stiffness(p)  # the printed model's own modal mass (one copy of it)
+    _, M, _ = paper.mass_and_stiffness(p)  # the printed model's own modal mass (one copy of it)
     return road.ddy_front - p.mass * (c * road.ddy_front + b * road.ddy_rear) / ((b + c) * M)
 
 
 def equations(X, road, p) -> tuple:
     """``busopt.models.paper.equations`` with the consistent forcing (Eq. 13 for the rear as printed)."""
     dX, motion = paper.equations(X, road, p)
-    rho, _, _ = paper._mass_and_stiffness(p)
+    rho, _, _ = paper.mass_and_stiffness(p)
     ddu = dX[1] + forcing_difference(road, p)
     motion = dataclasses.replace(motion, ddz_front=ddu, ddz_rear=rho * (ddu - road.ddy_front) + road.ddy_rear)
     return ca.vertcat(dX[0], ddu), motion
