@@ -11,26 +11,29 @@ time, each a fresh store through busopt.sweep.run_sweep:
 
 ``in-process``
     The default engine: chunks one after another, each thread-mapped by CasADi (THREADS).
+``in-process-1``
+    The same on one core: every CasADi map on one thread (``busopt.stack.limit_map_threads(1)``).
 ``cluster-1``, ``cluster-2``
-    busopt's LocalCluster of 1 and 2 single-threaded worker processes (each still thread-maps
-    its chunk over THREADS). Start-up not timed; every worker is warmed by one chunk first (in
-    process too: the CasADi functions are built once per process).
-``cluster-2-single`` (not with ``--quick``)
-    2 workers whose CasADi map uses 1 thread: N single-threaded workers against in-process
-    with N threads (for chunks of 64 the stacks are the same as with 2 threads, so the rows are).
+    busopt's LocalCluster of 1 and 2 single-threaded worker processes: a worker is one core, its
+    CasADi maps run on one thread (``busopt.sweep.engine.run_task``). Start-up not timed; every
+    worker is warmed by one chunk first (in process too: the CasADi functions are built once per
+    process).
 ``cluster-1-dask-env`` (not with ``--quick``; started last, since Dask's nanny leaves its
     environment in this process)
     1 worker started with Dask's own defaults: ``MALLOC_TRIM_THRESHOLD_=65536`` (see
     ``busopt.sweep.engine.WORKER_CONFIG``), the cause of the cluster's former overhead.
 
-Every case's rows are checked equal to the in-process rows bit for bit (``cluster-2-single``: its
-last chunk, of 16 rows, is stacked differently by one thread; ``max_rel_difference``). Wall time and CPU time
-are both reported (CPU: of the tasks' worker processes; in-process: of this process), since the
-machine is shared: ``load_average`` before and after.
+Every case's rows are checked equal to the in-process rows bit for bit (the stacks are cut for
+``busopt.batch.THREADS`` threads whatever runs them; ``max_rel_difference``). Wall time and CPU
+time are both reported (CPU: of the tasks' worker processes; in-process: of this process), since
+the machine is shared: ``load_average`` before and after.
 
-Ratios: ``speedup_2_over_1`` = rate(cluster-2) / rate(cluster-1) (goal >= 1.7) and
-``overhead_1_vs_in_process`` = time(cluster-1) / time(in-process) - 1 (goal <= 10 %), also in CPU
-time (``cpu_overhead_1_vs_in_process``).
+Ratios, each between engines on the same cores: ``speedup_2_over_1`` = rate(cluster-2) /
+rate(cluster-1) (goal >= 1.7); the cluster's overhead ``overhead_1_vs_in_process`` =
+time(cluster-1) / time(in-process-1) - 1 on one core (goal <= 10 %), also in CPU time
+(``cpu_overhead_1_vs_in_process``), and ``overhead_2_vs_in_process`` = time(cluster-2) /
+time(in-process) - 1 on two (negative: the cluster is faster; a chunk's thread-mapped stacks
+leave a core idle part of the time, two workers do not).
 
 ``per_task_overhead_ms``: the round trip of 400 no-op tasks through the 2-worker cluster, per task.
 ``serialize`` (not with ``--quick``): one fresh process builds the stacked crossing function of a
@@ -61,6 +64,8 @@ if str(ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 
+from busopt import stack  # noqa: E402
+from busopt.batch import THREADS  # noqa: E402
 from busopt.bus import Bus  # noqa: E402
 from busopt.road import CosineSection, Route  # noqa: E402
 from busopt.sensitivity.samples import Criterion  # noqa: E402
@@ -93,14 +98,6 @@ def timed_sweep(problem, X, engine, folder: Path) -> dict:
             "task_compute_s": summary.task_seconds}
 
 
-def single_threaded() -> int:
-    """In a worker: CasADi maps on one thread (``busopt.batch.THREADS``, read at every call)."""
-    import busopt.batch
-
-    busopt.batch.THREADS = 1
-    return busopt.batch.THREADS
-
-
 @contextlib.contextmanager
 def dask_default_cluster(workers: int):
     """A LocalCluster with Dask's own nanny environment (MALLOC_TRIM_THRESHOLD_ set)."""
@@ -113,16 +110,29 @@ def dask_default_cluster(workers: int):
         yield DaskEngine(client, f"LocalCluster of {workers} workers, Dask's environment")
 
 
+@contextlib.contextmanager
+def one_core():
+    """The in-process engine with every CasADi map on one thread."""
+    stack.limit_map_threads(1)
+    try:
+        with open_engine() as engine:
+            yield engine
+    finally:
+        stack.limit_map_threads(None)
+
+
 def open_case(name: str):
     """The engine of one case (a context manager)."""
     if name == "cluster-1-dask-env":
         return dask_default_cluster(1)
+    if name == "in-process-1":
+        return one_core()
     return open_engine(**({"workers": int(name.split("-")[1])} if name.startswith("cluster") else {}))
 
 
 def case_names(quick: bool) -> list:
     """The cases, the Dask-environment one last (its nanny leaves the variable in this process)."""
-    return ["in-process", "cluster-1", "cluster-2"] + ([] if quick else ["cluster-2-single", "cluster-1-dask-env"])
+    return ["in-process", "in-process-1", "cluster-1", "cluster-2"] + ([] if quick else ["cluster-1-dask-env"])
 
 
 def noop(x):
@@ -188,8 +198,6 @@ def measure(problem, X, rounds: int, quick: bool, tmp: Path) -> dict:
     for round_ in range(rounds):
         for name in case_names(quick):
             with open_case(name) as engine:
-                if name == "cluster-2-single":
-                    assert set(engine.client.run(single_threaded).values()) == {1}
                 # The build, on rows in another order: Crossing.evaluate keeps its last batches,
                 # so warming on the timed chunks themselves would time cache hits.
                 timed_sweep(problem, X[::-1][: CHUNK * engine.workers], engine, tmp / f"warm-{name}-{round_}")
@@ -200,8 +208,7 @@ def measure(problem, X, rounds: int, quick: bool, tmp: Path) -> dict:
             if name not in result or case["seconds"] < result[name]["seconds"]:
                 result[name] = {**result.get(name, {}), **case, "crossings_per_s": X.shape[0] / case["seconds"]}
             difference = _difference(load(tmp / f"{name}-{round_}"), load(tmp / "in-process-0"))
-            # One CasADi thread stacks a chunk of <= 50 rows (the last, of 16) differently.
-            assert difference == 0.0 or (name == "cluster-2-single" and difference < 1e-6), (name, difference)
+            assert difference == 0.0, (name, difference)
             result[name]["max_rel_difference"] = max(difference, result[name].get("max_rel_difference", 0.0))
     return result
 
@@ -219,16 +226,16 @@ def _difference(a, b) -> float:
 
 
 def ratios(cases: dict) -> dict:
-    one, two, alone = cases["cluster-1"], cases["cluster-2"], cases["in-process"]
+    one, two, alone, alone_1 = cases["cluster-1"], cases["cluster-2"], cases["in-process"], cases["in-process-1"]
     out = {"speedup_2_over_1": two["crossings_per_s"] / one["crossings_per_s"],
-           "overhead_1_vs_in_process": one["seconds"] / alone["seconds"] - 1,
-           "cpu_overhead_1_vs_in_process": one["cpu_s"] / alone["cpu_s"] - 1}
+           "overhead_1_vs_in_process": one["seconds"] / alone_1["seconds"] - 1,
+           "cpu_overhead_1_vs_in_process": one["cpu_s"] / alone_1["cpu_s"] - 1,
+           "overhead_2_vs_in_process": two["seconds"] / alone["seconds"] - 1,
+           "in_process_threads_speedup": alone_1["seconds"] / alone["seconds"]}
     if "cluster-1-dask-env" in cases:
         dask_env = cases["cluster-1-dask-env"]
         out["dask_env_slowdown"] = dask_env["seconds"] / one["seconds"]
         out["dask_env_cpu_ratio"] = dask_env["cpu_s"] / one["cpu_s"]
-    if "cluster-2-single" in cases:
-        out["single_threaded_2_vs_in_process"] = alone["seconds"] / cases["cluster-2-single"]["seconds"]
     return out
 
 
@@ -237,12 +244,13 @@ def report(result: dict) -> None:
         print(f"{name:19s} {case['seconds']:8.2f} s  {case['crossings_per_s']:8.0f} crossings/s  CPU {case['cpu_s']:7.2f} s"
               f"  (load {case['load_average']:.1f})")
     r = result["ratios"]
-    print(f"2 workers / 1 worker: {r['speedup_2_over_1']:.2f}x (goal >= 1.7); cluster-1 against in-process "
+    print(f"2 workers / 1 worker: {r['speedup_2_over_1']:.2f}x (goal >= 1.7); cluster-1 against in-process-1 "
           f"{100 * r['overhead_1_vs_in_process']:+.1f} % wall, {100 * r['cpu_overhead_1_vs_in_process']:+.1f} % CPU "
-          f"(goal <= 10 %); Dask no-op round trip {result['cases']['cluster-2']['per_task_overhead_ms']:.2f} ms/task")
+          f"(goal <= 10 %); cluster-2 against in-process {100 * r['overhead_2_vs_in_process']:+.1f} % wall; "
+          f"in-process on {THREADS} threads / on 1: {r['in_process_threads_speedup']:.2f}x; "
+          f"Dask no-op round trip {result['cases']['cluster-2']['per_task_overhead_ms']:.2f} ms/task")
     if "dask_env_slowdown" in r:
-        print(f"Dask's nanny environment: {r['dask_env_slowdown']:.2f}x wall, {r['dask_env_cpu_ratio']:.2f}x CPU; "
-              f"2 single-threaded workers against in-process: {r['single_threaded_2_vs_in_process']:.2f}x")
+        print(f"Dask's nanny environment: {r['dask_env_slowdown']:.2f}x wall, {r['dask_env_cpu_ratio']:.2f}x CPU")
     if "serialize" in result:
         s = result["serialize"]
         print(f"stacked function: build {s['build_s']:.2f} s, serialize {s['serialize_s']:.3f} s, deserialize "
@@ -252,7 +260,7 @@ def report(result: dict) -> None:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument("--quick", action="store_true", help="128 crossings, 3 cases, one round (a test runs it)")
+    parser.add_argument("--quick", action="store_true", help="128 crossings, 4 cases, one round (a test runs it)")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--rounds", type=int, default=None, help="turns of every case (default 2; --quick 1)")
     args = parser.parse_args(argv)

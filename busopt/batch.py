@@ -34,7 +34,7 @@ from .comfort import running_rms
 from .filtering import GAUSS_NODES, filter_samples
 from .finer_grids import FILTERED_METRICS, filter_groups, grouped_comfort
 from .phases import crossing_inputs, exposure_phases, plan_phases
-from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, stacked_batch, step_key
+from .stack import MIN_STACKED, StackedBatch, map_threads, mapped, member_order, plan, stack_key, stacked_batch, step_key
 
 __all__ = [
     "THREADS",
@@ -175,7 +175,7 @@ class _Batch:
         if rows != tuple(range(out.shape[0])):
             out = out[list(rows), :]
         single = ca.Function("selected", [bus, speed, road], [ca.densify(out)])
-        self.function = single if n == 1 else single.map(n, "thread", min(THREADS, n))
+        self.function = single if n == 1 else single.map(n, "thread", map_threads(n, THREADS))
         self.n, self.n_rows, self.n_cols = n, out.shape[0], out.shape[1]
         self.inputs = [np.zeros(self.function.nnz_in(i)) for i in range(3)]
         self.output = np.zeros(self.function.nnz_out(0))
@@ -202,6 +202,7 @@ class _Batch:
         return Y
 
 
+@mapped
 @functools.lru_cache(maxsize=128)
 def _new_batch(function, rows: tuple, n: int) -> _Batch:
     return _Batch(function, rows, n)
@@ -217,10 +218,11 @@ def _stacked_batch(model: str, structure: tuple, key: tuple, size: int, rows: tu
         return stacked_batch(model, structure, key, size, rows, n_stacks, THREADS, BUILD_LOCK)
 
 
+@mapped
 @functools.lru_cache(maxsize=64)
 def _new_comfort_batch(model: str, structure: tuple, key: tuple, seats: tuple, exposure: int, n: int):
     fn = crossing_comfort_function(model, structure, key, seats, exposure)
-    return fn if n == 1 else fn.map(n, "thread", min(THREADS, n))
+    return fn if n == 1 else fn.map(n, "thread", map_threads(n, THREADS))
 
 
 def _comfort_batch(model: str, structure: tuple, key: tuple, seats: tuple, exposure: int, n: int):

@@ -60,6 +60,10 @@ __all__ = [
     "step_key",
     "stacked_crossing_function",
     "SIZES",
+    "MAP_THREAD_LIMIT",
+    "map_threads",
+    "mapped",
+    "limit_map_threads",
     "plan",
     "member_order",
     "StackedBatch",
@@ -335,6 +339,37 @@ def stacked_crossing_function(model_name: str, structure: tuple, key: tuple, siz
     return ca.Function("stacked_crossing", [bus, speed, road], [Y], ["bus", "v", "road"], ["y"])
 
 
+#: At most this many threads in any of busopt's CasADi thread maps (None: as many as each asks).
+#: A sweep's Dask worker is one core of a cluster and sets 1 (:func:`busopt.sweep.engine.run_task`);
+#: batches are still cut into stacks for :data:`busopt.batch.THREADS` threads (:func:`plan`), and a
+#: map's elements do not depend on the threads that run them, so its rows are bit for bit those of
+#: the in-process engine.
+MAP_THREAD_LIMIT: int | None = None
+_MAPPED_BUILDERS: list = []
+
+
+def map_threads(n: int, threads: int) -> int:
+    """Threads of a CasADi ``map`` of ``n`` elements asked to run on ``threads``
+    (:data:`MAP_THREAD_LIMIT` applied)."""
+    return max(1, min(n, threads, MAP_THREAD_LIMIT or threads))
+
+
+def mapped(builder):
+    """Register the ``functools.lru_cache`` ``builder`` of thread-mapped functions: its cache is
+    dropped when :func:`limit_map_threads` changes the limit (its maps hold their thread count)."""
+    _MAPPED_BUILDERS.append(builder)
+    return builder
+
+
+def limit_map_threads(limit: int | None) -> None:
+    """Build every later CasADi map on at most ``limit`` threads (None: as many as asked)."""
+    global MAP_THREAD_LIMIT
+    if limit != MAP_THREAD_LIMIT:
+        MAP_THREAD_LIMIT = limit
+        for builder in _MAPPED_BUILDERS:
+            builder.cache_clear()
+
+
 #: Stack sizes that get built: a batch is cut into stacks of one of these (the last stacks padded
 #: with copies of a member), so that batches of every size share a few compiled stacks.
 SIZES = (2, 4, 8, 16, 25, 35, STACK_SIZE)
@@ -353,7 +388,7 @@ class StackedBatch:
     :class:`casadi.FunctionBuffer` into numpy arrays it owns (one evaluation at a time)."""
 
     def __init__(self, function: ca.Function, size: int, n_stacks: int, threads: int):
-        self.function = function if n_stacks == 1 else function.map(n_stacks, "thread", min(threads, n_stacks))
+        self.function = function if n_stacks == 1 else function.map(n_stacks, "thread", map_threads(n_stacks, threads))
         self.size, self.n_stacks = size, n_stacks
         self.n_rows = function.size1_out(0) // size
         self.n_samples = function.size2_out(0)
@@ -468,6 +503,7 @@ class ContactStackedBatch:
         return own[:, np.ravel(inverse)]
 
 
+@mapped
 @functools.lru_cache(maxsize=32)
 def _clipped_batch(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple, n_stacks: int, threads: int):
     return StackedBatch(stacked_crossing_function(model_name, structure, key, size, rows), size, n_stacks, threads)
@@ -482,6 +518,7 @@ def stacked_batch(model_name: str, structure: tuple, key: tuple, size: int, rows
                           CONTACT_PATH and bool(contact_rows(model_name)))
 
 
+@mapped
 @functools.lru_cache(maxsize=64)
 def _stacked_batch(model_name, structure, key, size, rows, n_stacks, threads, build_lock, contact: bool):
     if contact:

@@ -516,6 +516,22 @@ def test_the_cluster_gives_the_in_process_rows_bit_for_bit(tmp_path, cluster):
     _same_rows(frame, load(tmp_path / "local"))
 
 
+def test_a_worker_is_one_core_its_maps_on_one_thread(tmp_path, cluster):
+    """busopt's workers are single-threaded: their CasADi maps run on one thread (two workers on two
+    cores would otherwise run four), while this process keeps its THREADS; the rows stay equal
+    (the test above)."""
+    from busopt import stack
+
+    _run(_config(tmp_path, GRID), tmp_path / "cluster", engine=cluster)
+    assert set(cluster.client.run(lambda: stack.MAP_THREAD_LIMIT).values()) == {1}
+    assert stack.MAP_THREAD_LIMIT is None and stack.map_threads(8, 2) == 2
+    stack.limit_map_threads(1)
+    try:
+        assert stack.map_threads(8, 2) == 1
+    finally:
+        stack.limit_map_threads(None)
+
+
 def test_the_cluster_gives_road_field_and_limit_rows_bit_for_bit(tmp_path, cluster):
     """Rows of road fields (a route per row group, pickled with the problem) and limit searches
     (the search pickled with the problem) on the 2 workers, against in process."""

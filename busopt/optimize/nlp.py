@@ -7,6 +7,7 @@ import numpy as np
 
 from .. import interrupt
 from ..batch import THREADS
+from ..stack import map_threads
 from ..crossing import (OUTPUT_ROW, crossing_comfort_function, model_output_row, suspension_deflection_rows,
                         tyre_load_rows)
 from ..models.common import seat_mix
@@ -172,13 +173,13 @@ class Solver:
                 continue
             B = ca.horzcat(*[p.bus_vector(design, p.scenarios(r)[j][1]) for j in active])
             V = ca.horzcat(*[p.scenario_speed(r, j) for j in active])
-            fn = crossing.function if len(active) == 1 else crossing.function.map(len(active), "thread", min(THREADS, len(active)))
+            fn = crossing.function if len(active) == 1 else crossing.function.map(len(active), "thread", map_threads(len(active), THREADS))
             Y = fn(B, V, crossing.road)
             M = None
             if p.metric_seats:
                 cf = crossing_comfort_function(p.model, crossing.structure, p.cfg.options.weighted_integrator_key,
                                                p.metric_seats, crossing.exposure_phases)
-                cf = cf if len(active) == 1 else cf.map(len(active), "thread", min(THREADS, len(active)))
+                cf = cf if len(active) == 1 else cf.map(len(active), "thread", map_threads(len(active), THREADS))
                 M = cf(B, V, crossing.road)[{"weighted_rms": 0, "vdv": 1}[p.metric]]
             for pos, j in enumerate(active):
                 out[(r, j)] = (Y, pos * crossing.n_samples, M, pos)

@@ -34,6 +34,7 @@ import casadi as ca
 import numpy as np
 
 from ..batch import BUILD_LOCK, THREADS, Crossing
+from ..stack import map_threads, mapped
 from ..bus import Bus, ParameterError
 from ..crossing import OUTPUT_ROW, crossing_comfort_function
 from ..models import contact_length, get_model
@@ -104,6 +105,7 @@ def default_criteria(seats, comfort_metric: str = "peak") -> tuple:
     return tuple(out + [Criterion("peak_deflection", axle) for axle in _AXLES])
 
 
+@mapped
 @functools.lru_cache(maxsize=32)
 def _new_gradient_function(function, rows: tuple, seeds: tuple, n: int):
     """``(bus, v, road) -> (Y[rows], dY[rows]/d[bus; v] S)`` by forward sensitivities along the
@@ -115,9 +117,10 @@ def _new_gradient_function(function, rows: tuple, seeds: tuple, n: int):
     z = ca.vertcat(bus, speed)
     dY = ca.jtimes(ca.vec(Y), z, S, False)  # forward mode, one direction per column
     single = ca.Function("crossing_gradient", [bus, speed, road], [Y, dY])
-    return single if n == 1 else single.map(n, "thread", min(THREADS, n))
+    return single if n == 1 else single.map(n, "thread", map_threads(n, THREADS))
 
 
+@mapped
 @functools.lru_cache(maxsize=32)
 def _new_comfort_gradient_function(model: str, structure: tuple, key: tuple, seats: tuple, exposure: int,
                                     seeds: tuple, n: int):
@@ -130,7 +133,7 @@ def _new_comfort_gradient_function(model: str, structure: tuple, key: tuple, sea
     z, seeds = ca.vertcat(bus, speed), S
     single = ca.Function("comfort_gradient", [bus, speed, road],
                          [aw, vdv, ca.jtimes(aw, z, seeds, False), ca.jtimes(vdv, z, seeds, False)])
-    return single if n == 1 else single.map(n, "thread", min(THREADS, n))
+    return single if n == 1 else single.map(n, "thread", map_threads(n, THREADS))
 
 
 class CrossingSampler:

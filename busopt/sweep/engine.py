@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import interrupt
+from .. import interrupt, stack
 from ..bus import Bus, ParameterError
 from ..models.common import unpack
 from ..phases import SolverOptions
@@ -302,8 +302,22 @@ def _extreme(s: CrossingSampler, X: np.ndarray) -> np.ndarray:
 
 
 def run_task(payload: bytes, X: np.ndarray) -> ChunkResult:
-    """A worker's task: the pickled problem (unpickled and cached per process) and its rows."""
+    """A worker's task: the pickled problem (unpickled and cached per process) and its rows.
+
+    A single-threaded worker is one core (busopt's LocalCluster starts one per core; README,
+    Large sweeps): its CasADi maps run on one thread (:data:`busopt.stack.MAP_THREAD_LIMIT`), so
+    that N workers on N cores do not run N x THREADS threads. The rows do not change.
+    """
+    stack.limit_map_threads(1 if _worker_threads() == 1 else None)
     return evaluate_chunk(_problem(payload), X)
+
+
+def _worker_threads() -> int | None:
+    """The Dask threads of the worker running this task (None outside a worker)."""
+    try:
+        return require("distributed").get_worker().state.nthreads
+    except ValueError:  # not in a worker
+        return None
 
 
 _PROBLEMS: dict = {}
