@@ -64,7 +64,7 @@ if str(ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 
-from busopt import stack  # noqa: E402
+from busopt import batch, stack  # noqa: E402
 from busopt.batch import THREADS  # noqa: E402
 from busopt.bus import Bus  # noqa: E402
 from busopt.road import CosineSection, Route  # noqa: E402
@@ -90,6 +90,7 @@ def problem_and_rows(n: int):
 def timed_sweep(problem, X, engine, folder: Path) -> dict:
     """One sweep of the rows ``X`` into a fresh store at ``folder``: wall and CPU seconds."""
     store = Store(folder, sweep_config(problem, problem.parameters, X, CHUNK))
+    batch.forget_batches()  # in process, the last batches are remembered: time no cache hits
     started, cpu = time.perf_counter(), time.process_time()
     summary = run_sweep(problem, X, store, engine, chunk=CHUNK)
     seconds, cpu = time.perf_counter() - started, time.process_time() - cpu

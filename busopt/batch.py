@@ -289,7 +289,7 @@ class Crossing:
         names = parameter_names(get_model(model))
         self._wheelbase_rows = [names.index("cg_to_front_axle"), names.index("cg_to_rear_axle")]
 
-    def evaluate(self, buses, speeds, rows=None, stacked: bool = True) -> np.ndarray:
+    def evaluate(self, buses, speeds, rows=None, stacked: bool = True, blocks: tuple | None = None) -> np.ndarray:
         """Outputs of a batch of crossings: ``Y[row, crossing, sample]``.
 
         Parameters
@@ -306,16 +306,21 @@ class Crossing:
             (:mod:`busopt.stack`, at the tighter tolerances of :func:`busopt.stack.stack_key`);
             False, a smaller batch, or buses of different wheelbases: one crossing per CVODES
             call, thread-mapped.
+        blocks : tuple of int, optional
+            The columns as consecutive blocks of these sizes, each evaluated as if alone (its own
+            stacks, so its outputs are bit for bit those of a call of that block alone), the
+            stacks of blocks of one stack size in shared calls, dealt over the threads together:
+            the in-process sweep evaluates several chunks at once so (:func:`busopt.sweep.engine.evaluate_chunks`).
         """
         buses, speeds = as_batch(buses, speeds)
         index = tuple(sorted(self.rows[r] for r in rows)) if rows is not None else tuple(range(len(self.rows)))
         key = (self.model, self.structure, self.options.integrator_key, index, bool(stacked), self.road.tobytes(),
-               buses.shape, buses.tobytes(), speeds.tobytes())
+               buses.shape, buses.tobytes(), speeds.tobytes(), blocks)
         with _RECENT_LOCK:
             if key in _RECENT:
                 _RECENT.move_to_end(key)
                 return _RECENT[key].copy()
-        out = self._evaluate(buses, speeds, index, stacked)
+        out = self._evaluate(buses, speeds, index, stacked) if blocks is None else self._blocks(buses, speeds, index, blocks)
         if out.nbytes <= RECENT_BYTES and RECENT_BATCHES:
             with _RECENT_LOCK:
                 _RECENT[key] = out.copy()
@@ -327,8 +332,7 @@ class Crossing:
         """:meth:`evaluate` of the rows ``index``, computed."""
         n = speeds.size
         out = np.full((len(self.rows), n, self.n_samples), np.nan)
-        lengths = buses[self._wheelbase_rows].sum(axis=0)
-        if stacked and n >= MIN_STACKED and np.all(lengths == lengths[0]):  # one rear-wheel offset per stack
+        if self._stacks(buses, stacked):
             self._evaluate_stacked(buses, speeds, index, out)
             return out
         chunk = chunk_size(n)
@@ -337,6 +341,47 @@ class Crossing:
             Y = call_cvodes(batch, f"crossings of {self.name}", B, V, self.road)
             out[list(index), i:j, :] = Y[:, : j - i, :]
         return out
+
+    def _stacks(self, buses, stacked: bool) -> bool:
+        """Whether a batch of these columns is stacked: :data:`MIN_STACKED` or more, of one
+        wheelbase (one rear-wheel offset per stack)."""
+        lengths = buses[self._wheelbase_rows].sum(axis=0)
+        return stacked and lengths.size >= MIN_STACKED and bool(np.all(lengths == lengths[0]))
+
+    def _blocks(self, buses, speeds, index: tuple, blocks: tuple) -> np.ndarray:
+        """:meth:`evaluate` of consecutive ``blocks`` of columns, each as if alone: a block that is
+        stacked alone shares the calls of the blocks of its stack size (its stacks and their
+        members unchanged; thread-mapped stacks do not depend on their neighbours), the others
+        are evaluated alone."""
+        out = np.full((len(self.rows), speeds.size, self.n_samples), np.nan)
+        edges = np.cumsum((0, *blocks))
+        by_size: dict = {}
+        for a, b in zip(edges[:-1], edges[1:]):
+            if not self._stacks(buses[:, a:b], True):
+                out[:, a:b] = self._evaluate(buses[:, a:b], speeds[a:b], index, True)
+                continue
+            size, n_stacks = plan(b - a, THREADS)
+            keys = step_key(self.model, buses[:, a:b], speeds[a:b])
+            slots = member_order(keys, size, n_stacks, THREADS).reshape(n_stacks, size)
+            by_size.setdefault(size, []).extend(zip(a + slots, keys[slots].max(axis=1)))
+        for size, stacks in by_size.items():
+            self._call_stacks(buses, speeds, index, size, stacks, out)
+        return out
+
+    def _call_stacks(self, buses, speeds, index: tuple, size: int, stacks: list, out: np.ndarray) -> None:
+        """Evaluate ``stacks`` (``(slots, step key of the slowest)`` pairs) of ``size``, at most
+        :data:`MAX_STACKS` a call, dealt to the threads by decreasing cost there and back
+        (thread 0, 1, 1, 0, ...: each thread gets a contiguous block of a map), into ``out``."""
+        stacks = sorted(stacks, key=lambda s: -s[1])
+        key = stack_key(self.options.integrator_key)
+        for first in range(0, len(stacks), MAX_STACKS):
+            part = [s for s, _ in stacks[first : first + MAX_STACKS]]
+            rank, back = np.arange(len(part)) % THREADS, (np.arange(len(part)) // THREADS) % 2 == 1
+            owner = np.where(back, THREADS - 1 - rank, rank)
+            slots = np.concatenate([part[j] for j in np.argsort(owner, kind="stable")])
+            batch = _stacked_batch(self.model, self.structure, key, size, index, len(part))
+            Y = call_cvodes(batch, f"crossings of {self.name}", buses, speeds, self.road, slots)
+            out[np.ix_(index, slots, np.arange(self.n_samples))] = Y
 
     def _evaluate_stacked(self, buses, speeds, index: tuple, out: np.ndarray) -> None:
         """:meth:`evaluate` of a batch as stacked crossings (:mod:`busopt.stack`), into ``out``."""

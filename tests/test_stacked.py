@@ -262,3 +262,23 @@ def test_a_nonsmooth_model_with_its_own_rows_is_stacked_through_its_own_equation
         row = crossing.rows[name]
         scale = np.max(np.abs(single[row]))
         np.testing.assert_allclose(stacked[row], single[row], rtol=0, atol=ACCURACY * scale, err_msg=name)
+
+
+def test_blocks_evaluated_together_equal_each_block_alone_bit_for_bit():
+    """``blocks``: consecutive blocks of columns stacked as if alone, their stacks in shared calls
+    (the in-process sweep's chunks): blocks of one stack size, of another, and one too small to
+    stack (evaluated alone), of different buses, equal their own evaluations exactly."""
+    crossing = Crossing(ROUTE, UNDAMPED.wheelbase, 20.0, "halfcar", SolverOptions())
+    rng = np.random.default_rng(3)
+    sizes = (40, 37, 20, 5)
+    speeds = rng.uniform(2.0, 20.0, sum(sizes))
+    buses = np.column_stack([_vector(UNDAMPED if i % 3 else DAMPED) for i in range(speeds.size)])
+    rows = ("ddz_front", "ddz_rear", "jerk_front", "jerk_rear")
+    together = crossing.evaluate(buses, speeds, rows, blocks=sizes)
+    edges = np.cumsum((0, *sizes))
+    for a, b in zip(edges[:-1], edges[1:]):
+        alone = crossing.evaluate(buses[:, a:b], speeds[a:b], rows)
+        assert np.array_equal(together[:, a:b], alone, equal_nan=True), (a, b)
+    # Stacked differently (the batch as one), the same crossings differ in their last digits:
+    # the comparison above can tell.
+    assert not np.array_equal(crossing.evaluate(buses, speeds, rows), together, equal_nan=True)

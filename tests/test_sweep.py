@@ -177,6 +177,24 @@ def test_rows_match_the_exact_crossing(tmp_path):
         assert row["front_axle.peak_deflection"] == pytest.approx(peaks["front_axle_deflection"], rel=1e-6)
 
 
+def test_in_process_chunks_evaluated_together_equal_each_chunk_alone(tmp_path, monkeypatch):
+    """The in-process engine evaluates THREADS chunks at once, each chunk stacked as if alone
+    (Crossing.evaluate's blocks): every chunk's values equal its own evaluation bit for bit."""
+    from busopt.batch import Crossing
+    from busopt.sweep.engine import evaluate_chunk, evaluate_chunks
+
+    problem, X, chunk = problem_of(load_config(_config(tmp_path, GRID)))
+    chunks = [X.block(i * chunk, (i + 1) * chunk) for i in range(3)]
+    seen, blocks = [], Crossing._blocks
+    monkeypatch.setattr(Crossing, "_blocks", lambda self, *args: seen.append(args[-1]) or blocks(self, *args))
+    together = evaluate_chunks(problem, chunks)
+    assert seen == [(chunk,) * 3]  # one evaluation of the three
+    for result, rows in zip(together, chunks):
+        alone = evaluate_chunk(problem, rows)
+        assert np.array_equal(result.values.view(np.int64), alone.values.view(np.int64))
+        assert result.errors == alone.errors == ("",) * chunk
+
+
 def test_a_row_cvodes_fails_on_is_stored_as_failed_and_the_others_succeed(tmp_path):
     # mass = 1e-300 kg is a valid Bus field (> 0) whose accelerations overflow: CVODES fails.
     text = BASE + "[sweep]\noutputs = ['peak_acceleration@0.0']\nchunk = 4\n[sweep.grid]\n" \

@@ -246,19 +246,20 @@ class CrossingSampler:
         return T
 
     # -- values ------------------------------------------------------------------------------------
-    def evaluate(self, X) -> np.ndarray:
-        """The criteria ``(N, K)`` of parameter rows ``X (N, D)``, in the order of :attr:`outputs`."""
+    def evaluate(self, X, blocks: tuple | None = None) -> np.ndarray:
+        """The criteria ``(N, K)`` of parameter rows ``X (N, D)``, in the order of :attr:`outputs`
+        (``blocks``: consecutive blocks of rows, each stacked as if alone, :meth:`Crossing.evaluate`)."""
         started = time.perf_counter()
         B, V = self.columns(X)
-        out = [self._route_values(crossing, B, V) for crossing in self.crossing_list]
+        out = [self._route_values(crossing, B, V, blocks) for crossing in self.crossing_list]
         self._count(B.shape[1], started)
         return np.concatenate(out, axis=1)
 
-    def _route_values(self, crossing: Crossing, B, V) -> np.ndarray:
+    def _route_values(self, crossing: Crossing, B, V, blocks: tuple | None = None) -> np.ndarray:
         values = np.empty((B.shape[1], len(self.criteria)))
         peaks = [i for i, c in enumerate(self.criteria) if c.quantity in ("peak_acceleration", "peak_deflection")]
         if peaks:
-            Y = crossing.evaluate(B, V, rows=self._peak_rows(crossing))
+            Y = crossing.evaluate(B, V, rows=self._peak_rows(crossing), blocks=blocks)
             t = crossing.times(V)
             for i in peaks:
                 f, df = self._signal(crossing, Y, self.criteria[i])

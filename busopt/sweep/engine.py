@@ -35,9 +35,10 @@ from ..bus import Bus, ParameterError
 from ..models.common import unpack
 from ..phases import SolverOptions
 from ..sensitivity.parameters import perturbed
+from ..batch import THREADS
 from ..sensitivity.samples import CrossingSampler
 
-__all__ = ["SweepProblem", "ChunkResult", "sampler", "evaluate_chunk", "run_task", "engine_evaluator", "InProcess",
+__all__ = ["SweepProblem", "ChunkResult", "sampler", "evaluate_chunk", "evaluate_chunks", "run_task", "engine_evaluator", "InProcess",
            "DaskEngine",
            "trim_warning", "fingerprint", "WORKER_CONFIG", "open_engine", "require", "CONNECT_TIMEOUT", "ROW_ERRORS",
            "row_error"]
@@ -70,6 +71,8 @@ ROW_ERRORS = (RuntimeError, ValueError, ArithmeticError)
 #: CrossingSamplers kept per process (least recently used dropped): a sweep of sampled road
 #: fields makes one per row, cheap to make again (the CasADi functions are cached by structure).
 MAX_SAMPLERS = 64
+#: The sampler's outputs read from the stacked plain crossings alone (:func:`evaluate_chunks`).
+PEAK_QUANTITIES = ("peak_acceleration", "peak_deflection")
 
 
 def require(module: str, feature: str = "busopt sweep"):
@@ -266,6 +269,33 @@ def evaluate_chunk(problem: SweepProblem, X: np.ndarray) -> ChunkResult:
     return ChunkResult(values, tuple(errors), time.perf_counter() - started, time.process_time() - cpu)
 
 
+def evaluate_chunks(problem: SweepProblem, chunks: list) -> list:
+    """:func:`evaluate_chunk` of each of ``chunks`` (row arrays), the same results bit for bit.
+
+    The chunks of a plain sweep of peaks (one road and bus, peak outputs, no extreme rows) are one
+    evaluation whose stacks are each chunk's own (``blocks`` of :meth:`Crossing.evaluate`), so
+    that the threads of the map share the chunks' slow and fast stacks (a chunk alone leaves a
+    thread idle much of the time); any other, or a failure, one chunk at a time.
+    """
+    plain = problem.search is None and not problem.grouping and len(chunks) > 1
+    s = sampler(problem) if plain else None
+    if s is None or not all(c.quantity in PEAK_QUANTITIES for c in s.criteria):
+        return [evaluate_chunk(problem, X) for X in chunks]
+    rows = [X[:, problem.numeric] for X in chunks]
+    if any(_extreme(s, X).any() for X in rows):
+        return [evaluate_chunk(problem, X) for X in chunks]
+    started, cpu = time.perf_counter(), time.process_time()
+    try:
+        values = s.evaluate(np.concatenate(rows), blocks=tuple(X.shape[0] for X in rows))
+    except ROW_ERRORS:
+        interrupt.check()
+        return [evaluate_chunk(problem, X) for X in chunks]
+    share = np.array([X.shape[0] for X in chunks]) / values.shape[0]
+    seconds, cpu = time.perf_counter() - started, time.process_time() - cpu
+    parts = np.split(values, np.cumsum([X.shape[0] for X in chunks])[:-1])
+    return [ChunkResult(v, ("",) * v.shape[0], seconds * f, cpu * f) for v, f in zip(parts, share)]
+
+
 def row_error(err: Exception) -> str:
     """A failed row's message: the error's last line (a CVODES error's as it is, others by type)."""
     text = str(err).splitlines()[-1] if str(err) else ""
@@ -355,9 +385,12 @@ class InProcess:
     dashboard = warning = None
 
     def map(self, problem: SweepProblem, tasks):
-        """``(index, ChunkResult)`` of each ``(index, X)`` of ``tasks``, in order."""
-        for index, X in tasks:
-            yield index, evaluate_chunk(problem, X)
+        """``(index, ChunkResult)`` of each ``(index, X)`` of ``tasks``, in order, :data:`THREADS`
+        chunks at a time (:func:`evaluate_chunks`)."""
+        tasks = iter(tasks)
+        while group := list(itertools.islice(tasks, THREADS)):
+            for (index, _), result in zip(group, evaluate_chunks(problem, [X for _, X in group])):
+                yield index, result
             interrupt.check()
 
 
