@@ -356,7 +356,10 @@ def test_speed_limits_per_row_equal_the_speed_limit_search_of_that_bus_and_road(
     from busopt.speed_limit import speed_limits
 
     cfg = load_config(_config(tmp_path, LIMITS))
-    _run(_config(tmp_path, LIMITS), tmp_path / "store")
+    summary = _run(_config(tmp_path, LIMITS), tmp_path / "store")
+    # a row is a search of many crossings: its rate is in rows/s, not crossings/s
+    assert summary.crossings_per_second is None and summary.rows_per_second > 0
+    assert summary.rate().endswith(" rows/s") and summary.to_dict()["rows_per_second"] == summary.rows_per_second
     frame = load(tmp_path / "store")
     assert list(frame.columns) == ["row", "k_front", "road.amplitude", "recommended_limit", "criterion_at_v_min",
                                    "status", "error"]

@@ -187,7 +187,7 @@ def main(args) -> int:
         print(json.dumps(result, indent=2))
     else:
         print(f"sweep: {summary.rows} rows ({summary.failed} failed, {summary.skipped} already stored) in "
-              f"{summary.seconds:.1f} s, {summary.crossings_per_second:.0f} crossings/s on {summary.engine}; "
+              f"{summary.seconds:.1f} s, {summary.rate()} on {summary.engine}; "
               f"stored in {out}")
     if summary.failed:
         print(f"busopt: warning: {summary.failed} rows failed (status 'failed', their message in 'error')",

@@ -27,8 +27,9 @@ class SweepSummary:
     chunks : int
     seconds : float
         Wall time of this run [s].
-    crossings_per_second : float
-        Crossings evaluated in this run (rows x roads) per second of wall time.
+    crossings_per_second : float or None
+        Crossings evaluated in this run (rows x roads) per second of wall time; None for a sweep of
+        speed limits or optimisations (a row is a search of many crossings: ``rows_per_second``).
     engine : str
     task_seconds, task_cpu_seconds : float
         The tasks' own wall time and their processes' CPU time, summed over the workers [s]
@@ -40,16 +41,29 @@ class SweepSummary:
     skipped: int
     chunks: int
     seconds: float
-    crossings_per_second: float
+    crossings_per_second: float | None
     engine: str
     task_seconds: float = 0.0
     task_cpu_seconds: float = 0.0
 
+    @property
+    def rows_per_second(self) -> float:
+        """Rows stored in this run per second of wall time."""
+        return (self.rows - self.skipped) / max(self.seconds, 1e-9)
+
+    def rate(self) -> str:
+        """The run's rate for people: crossings/s, or rows/s for a sweep of searches."""
+        if self.crossings_per_second is None:
+            return f"{self.rows_per_second:.2f} rows/s"
+        return f"{self.crossings_per_second:.0f} crossings/s"
+
     def to_dict(self) -> dict:
         return {"rows": self.rows, "failed": self.failed, "skipped_stored_rows": self.skipped, "chunks": self.chunks,
-                "seconds": self.seconds, "crossings_per_second": self.crossings_per_second, "engine": self.engine,
+                "seconds": self.seconds, "crossings_per_second": self.crossings_per_second,
+                "rows_per_second": self.rows_per_second, "engine": self.engine,
                 "task_seconds": self.task_seconds, "task_cpu_seconds": self.task_cpu_seconds,
-                "units": {"seconds": "s", "crossings_per_second": "1/s", "task_seconds": "s", "task_cpu_seconds": "s"}}
+                "units": {"seconds": "s", "crossings_per_second": "1/s", "rows_per_second": "1/s", "task_seconds": "s",
+                          "task_cpu_seconds": "s"}}
 
 
 def as_rows(columns, rows) -> Rows:
@@ -78,7 +92,8 @@ def _todo(store: Store, rows: Rows, chunk: int) -> tuple[list, int]:
 
 
 class Progress:
-    """Rows stored, failures, rate and ETA on stderr: a live bar (tqdm) on a terminal, else a line
+    """Rows stored, failures, rate and ETA on stderr (``roads``: crossings a row, 0 for a sweep of
+    searches, whose rate is told in rows/s): a live bar (tqdm) on a terminal, else a line
     every :data:`PROGRESS_EVERY` s through ``lines`` (logs stay readable; the first and last chunk
     are always told)."""
 
@@ -104,8 +119,9 @@ class Progress:
         elif self.count == 1 or self.count == self.chunks or now - self.told >= PROGRESS_EVERY:
             self.told, rate = now, self.done / max(now, 1e-9)
             eta = (self.total - self.skipped - self.done) / max(rate, 1e-9)
+            shown = f"{rate * self.roads:.0f} crossings/s" if self.roads else f"{rate:.2f} rows/s"
             self.lines(f"sweep: {self.skipped + self.done}/{self.total} rows stored ({self.failed} failed), "
-                       f"{rate * self.roads:.0f} crossings/s, ETA {eta:.0f} s")
+                       f"{shown}, ETA {eta:.0f} s")
 
     def close(self) -> None:
         if self.bar is not None:
@@ -119,7 +135,8 @@ def run_sweep(problem: SweepProblem, rows, store: Store, engine, *, chunk: int, 
     a time. ``progress(str)`` is told rows done, failures, rate and ETA (``live``: a tqdm bar on
     stderr instead)."""
     rows = as_rows(problem.parameters, rows)
-    outputs, roads = problem.outputs(), len(problem.routes)
+    outputs = problem.outputs()
+    roads = len(problem.routes) if problem.search is None else 0  # crossings a row (a search: many)
     todo, skipped = _todo(store, rows, chunk)
     store.begin()
     shown = Progress(rows.count, skipped, roads, len(todo), progress, live)
@@ -136,6 +153,6 @@ def run_sweep(problem: SweepProblem, rows, store: Store, engine, *, chunk: int, 
         shown.close()
     seconds = time.perf_counter() - started
     summary = SweepSummary(int(rows.count), shown.failed, skipped, len(todo), seconds,
-                           shown.done * roads / max(seconds, 1e-9), engine.name, busy, cpu)
+                           shown.done * roads / max(seconds, 1e-9) if roads else None, engine.name, busy, cpu)
     store.write_summary(summary.to_dict())
     return summary
