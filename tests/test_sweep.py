@@ -422,6 +422,15 @@ def test_an_optimisation_per_row_equals_optimize_called_directly(tmp_path):
     assert "sweep.outputs optimum.objective, optimum.k_front, optimum.k_rear need an [optimize] section" in str(err.value)
 
 
+def test_an_optimisation_row_that_cannot_be_posed_is_stored_failed_with_its_message(tmp_path):
+    """A row whose design space is empty (no spring meets the sag bounds at that mass) is stored as
+    failed with optimize's own message; the sweep goes on."""
+    _run(_config(tmp_path, OPTIMA.replace("mass = [11000.0, 13000.0]", "mass = [1.0e-300]")), tmp_path / "store")
+    frame = load(tmp_path / "store")
+    assert frame["status"].tolist() == ["failed"] and np.isnan(frame["optimum.objective"]).all()
+    assert frame["error"][0].startswith("ParameterError: optimize.sag_bounds") and "\n" not in frame["error"][0]
+
+
 def test_resume_skips_stored_chunks_and_a_left_over_temporary(tmp_path):
     cfg = _config(tmp_path, GRID)
     _run(cfg, tmp_path / "full")
@@ -563,6 +572,16 @@ def test_the_cluster_gives_road_field_and_limit_rows_bit_for_bit(tmp_path, clust
         assert summary.chunks == 2 and summary.failed == (2 if name == "limits" else 0)
         _run(cfg, tmp_path / f"{name}-local")
         _same_rows(load(tmp_path / f"{name}-cluster"), load(tmp_path / f"{name}-local"))
+
+
+def test_the_cluster_gives_optimisation_rows_bit_for_bit(tmp_path, cluster):
+    """A whole optimisation a row (IPOPT through CasADi in the worker) gives the in-process row."""
+    cfg = _config(tmp_path, OPTIMA)
+    _run(cfg, tmp_path / "cluster", engine=cluster)
+    _run(cfg, tmp_path / "local")
+    frame = load(tmp_path / "cluster")
+    assert (frame["status"] == "ok").all() and len(frame) == 2
+    _same_rows(frame, load(tmp_path / "local"))
 
 
 def test_a_worker_killed_mid_run_loses_nothing(tmp_path, cluster):
