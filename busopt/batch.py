@@ -381,7 +381,7 @@ class Crossing:
             slots = np.concatenate([part[j] for j in np.argsort(owner, kind="stable")])
             batch = _stacked_batch(self.model, self.structure, key, size, index, len(part))
             Y = call_cvodes(batch, f"crossings of {self.name}", buses, speeds, self.road, slots)
-            out[np.ix_(index, slots, np.arange(self.n_samples))] = Y
+            out[np.ix_(index, slots)] = Y
 
     def _evaluate_stacked(self, buses, speeds, index: tuple, out: np.ndarray) -> None:
         """:meth:`evaluate` of a batch as stacked crossings (:mod:`busopt.stack`), into ``out``."""
@@ -393,7 +393,7 @@ class Crossing:
             batch = _stacked_batch(self.model, self.structure, key, size, index, count)
             slots = members[first * size : (first + count) * size]
             Y = call_cvodes(batch, f"crossings of {self.name}", buses, speeds, self.road, slots)
-            out[np.ix_(index, slots, np.arange(self.n_samples))] = Y
+            out[np.ix_(index, slots)] = Y
 
     def scan_version(self, metric: str = "peak") -> "Crossing":
         """The same road for the speed scan of ``metric``: :data:`SPEED_SCAN_RELTOL` (or the run's
