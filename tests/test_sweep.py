@@ -729,3 +729,31 @@ def test_progress_is_a_live_bar_on_a_terminal_and_lines_elsewhere():
     log.update(32, 0)
     assert lines[0] == "sweep: 36 of 100 rows already stored, 64 to go" and len(lines) == 3
     assert lines[-1].startswith("sweep: 100/100 rows stored (1 failed), ") and lines[-1].endswith("ETA 0 s")
+
+
+def test_the_store_writer_thread_writes_in_order_and_raises_a_failed_write():
+    """Chunks are written by a thread of their own (an fsync no longer holds up the tasks); a write
+    that fails is raised to the sweep, and the writes after it are not attempted."""
+    from busopt.sweep.run import ChunkWriter
+
+    class Store:
+        def __init__(self):
+            self.written = []
+
+        def write_chunk(self, name, *rest):
+            if name == "bad":
+                raise OSError("disk full")
+            self.written.append(name)
+
+    store, told = Store(), []
+    writer = ChunkWriter(store, lambda rows, failed: told.append((rows, failed)))
+    for name, errors in (("a", ("", "")), ("b", ("x",)), ("c", ())):
+        writer.write(name, 0, (), None, (), None, errors)
+    writer.close()
+    assert store.written == ["a", "b", "c"] and told == [(2, 0), (1, 1), (0, 0)]
+    writer = ChunkWriter(store)
+    writer.write("bad", 0, (), None, (), None, ())
+    writer.write("after", 0, (), None, (), None, ())  # queued before the failure may be seen, never written
+    with pytest.raises(OSError, match="disk full"):
+        writer.close()
+    assert store.written == ["a", "b", "c"]

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import queue
 import sys
+import threading
 import time
 from dataclasses import dataclass
 
@@ -14,6 +16,9 @@ __all__ = ["SweepSummary", "sweep_config", "run_sweep", "Progress", "as_rows"]
 
 #: Seconds between two progress lines (the first chunk and the last are always told).
 PROGRESS_EVERY = 1.0
+#: Chunks waiting for the store's writer thread before the sweep waits for it (a SIGKILL loses at
+#: most these, and --resume computes them again).
+WRITE_QUEUE = 8
 
 
 @dataclass(frozen=True)
@@ -128,6 +133,42 @@ class Progress:
             self.bar.close()
 
 
+class ChunkWriter:
+    """The store's writes on a thread of their own: a chunk's write waits ~30 ms for its fsync,
+    which, in the loop that hands out the tasks, left a 2-worker cluster short of tasks (the
+    client wrote ~30 chunks/s). ``written(rows, failed)`` is called after each write (the
+    progress counts rows on disk). :meth:`close` writes what is queued (a Ctrl-C keeps every
+    chunk computed) and raises the first error a write met (every later write is skipped)."""
+
+    def __init__(self, store: Store, written=lambda rows, failed: None):
+        self.store, self.written, self.error = store, written, None
+        self.queue: queue.Queue = queue.Queue(maxsize=WRITE_QUEUE)
+        self.thread = threading.Thread(target=self._run, name="busopt-sweep-writer", daemon=True)
+        self.thread.start()
+
+    def write(self, name, first_row, parameters, X, outputs, values, errors, labels=None) -> None:
+        """Queue one :meth:`Store.write_chunk` (waits while :data:`WRITE_QUEUE` are queued)."""
+        if self.error is not None:
+            raise self.error
+        self.queue.put((name, first_row, parameters, X, outputs, values, errors, labels))
+
+    def _run(self) -> None:
+        while (chunk := self.queue.get()) is not None:
+            if self.error is None:
+                try:
+                    self.store.write_chunk(*chunk)
+                    errors = chunk[6]
+                    self.written(len(errors), sum(1 for e in errors if e))
+                except BaseException as err:  # raised again in the sweep's thread
+                    self.error = err
+
+    def close(self) -> None:
+        self.queue.put(None)
+        self.thread.join()
+        if self.error is not None:
+            raise self.error
+
+
 def run_sweep(problem: SweepProblem, rows, store: Store, engine, *, chunk: int, progress=None,
               live: bool = False) -> SweepSummary:
     """Evaluate every row of ``rows`` (a :class:`~busopt.sweep.spec.Rows` or an array ``(N, D)``)
@@ -142,15 +183,18 @@ def run_sweep(problem: SweepProblem, rows, store: Store, engine, *, chunk: int, 
     shown = Progress(rows.count, skipped, roads, len(todo), progress, live)
     started, busy, cpu = time.perf_counter(), 0.0, 0.0
     tasks = ((first, rows.block(first, min(first + chunk, rows.count))) for first in todo)
+    writer = ChunkWriter(store, shown.update)
     try:
         for first, result in engine.map(problem, tasks):
             block = rows.block(first, min(first + chunk, rows.count))
-            store.write_chunk(chunk_name(store.digest, first, block), first, problem.parameters, block, outputs,
-                              result.values, result.errors, {c: names for c, names, _ in problem.choices})
-            shown.update(block.shape[0], sum(1 for e in result.errors if e))
+            writer.write(chunk_name(store.digest, first, block), first, problem.parameters, block, outputs,
+                         result.values, result.errors, {c: names for c, names, _ in problem.choices})
             busy, cpu = busy + result.seconds, cpu + result.cpu
     finally:
-        shown.close()
+        try:
+            writer.close()
+        finally:
+            shown.close()
     seconds = time.perf_counter() - started
     summary = SweepSummary(int(rows.count), shown.failed, skipped, len(todo), seconds,
                            shown.done * roads / max(seconds, 1e-9) if roads else None, engine.name, busy, cpu)
