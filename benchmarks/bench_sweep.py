@@ -4,7 +4,8 @@
 Scenario: the paper's section (cosine, h = 0.03 m, s = 10.6 m, 2 periods, tail 20 m), the Yutong
 ZK6105 (``halfcar``), default solver options, outputs peak |a| at the rear seat and the front
 deflection; a grid of k_front x k_rear x speed (2-20 m/s) of ``N`` crossings (10^4; ``--quick``
-128), chunks of 64 rows (>= 50 crossings per task).
+128), chunks of ``busopt.sweep.spec.DEFAULT_CHUNK`` = 256 rows (``--chunk``; 64 for the smaller
+tasks' figures in the README).
 
 Cases, timed in turns (``--rounds``, best wall time kept) in this process, one engine open at a
 time, each a fresh store through busopt.sweep.run_sweep:
@@ -12,11 +13,11 @@ time, each a fresh store through busopt.sweep.run_sweep:
 ``in-process``
     The default engine: chunks one after another, each thread-mapped by CasADi (THREADS).
 ``in-process-1``
-    The same on one core: every CasADi map on one thread (``busopt.stack.limit_map_threads(1)``).
+    The same on one core: every CasADi map on one thread (``busopt.threads.limit_map_threads(1)``).
 ``cluster-1``, ``cluster-2``
     busopt's LocalCluster of 1 and 2 single-threaded worker processes: a worker is one core, its
     CasADi maps run on one thread (``busopt.sweep.engine.run_task``). Start-up not timed; every
-    worker is warmed by one chunk first (in process too: the CasADi functions are built once per
+    worker is warmed by two chunks a worker first (in process too: the CasADi functions are built once per
     process).
 ``cluster-1-dask-env`` (not with ``--quick``; started last, since Dask's nanny leaves its
     environment in this process)
@@ -64,15 +65,16 @@ if str(ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 
-from busopt import batch, stack  # noqa: E402
+from busopt import batch, threads  # noqa: E402
 from busopt.batch import THREADS  # noqa: E402
 from busopt.bus import Bus  # noqa: E402
 from busopt.road import CosineSection, Route  # noqa: E402
 from busopt.sensitivity.samples import Criterion  # noqa: E402
 from busopt.sweep import Store, SweepProblem, load, open_engine, run_sweep, sweep_config  # noqa: E402
 from busopt.sweep.engine import DaskEngine, InProcess  # noqa: E402
+from busopt.sweep.spec import DEFAULT_CHUNK  # noqa: E402
 
-CHUNK = 64
+CHUNK = DEFAULT_CHUNK
 
 
 def problem_and_rows(n: int):
@@ -96,7 +98,7 @@ def timed_sweep(problem, X, engine, folder: Path) -> dict:
     seconds, cpu = time.perf_counter() - started, time.process_time() - cpu
     assert summary.failed == 0
     return {"seconds": seconds, "cpu_s": cpu if isinstance(engine, InProcess) else summary.task_cpu_seconds,
-            "task_compute_s": summary.task_seconds}
+            "task_compute_s": summary.task_seconds, "client_cpu_s": cpu}
 
 
 @contextlib.contextmanager
@@ -114,12 +116,12 @@ def dask_default_cluster(workers: int):
 @contextlib.contextmanager
 def one_core():
     """The in-process engine with every CasADi map on one thread."""
-    stack.limit_map_threads(1)
+    threads.limit_map_threads(1)
     try:
         with open_engine() as engine:
             yield engine
     finally:
-        stack.limit_map_threads(None)
+        threads.limit_map_threads(None)
 
 
 def open_case(name: str):
@@ -201,7 +203,7 @@ def measure(problem, X, rounds: int, quick: bool, tmp: Path) -> dict:
             with open_case(name) as engine:
                 # The build, on rows in another order: Crossing.evaluate keeps its last batches,
                 # so warming on the timed chunks themselves would time cache hits.
-                timed_sweep(problem, X[::-1][: CHUNK * engine.workers], engine, tmp / f"warm-{name}-{round_}")
+                timed_sweep(problem, X[::-1][: 2 * CHUNK * engine.workers], engine, tmp / f"warm-{name}-{round_}")
                 case = timed_sweep(problem, X, engine, tmp / f"{name}-{round_}")
                 if name == "cluster-2" and round_ == 0:
                     case["per_task_overhead_ms"] = per_task_overhead(engine)
@@ -263,8 +265,11 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument("--quick", action="store_true", help="128 crossings, 4 cases, one round (a test runs it)")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--chunk", type=int, default=DEFAULT_CHUNK, help="rows per task (default %(default)s)")
     parser.add_argument("--rounds", type=int, default=None, help="turns of every case (default 2; --quick 1)")
     args = parser.parse_args(argv)
+    global CHUNK
+    CHUNK = args.chunk
     problem, X = problem_and_rows(128 if args.quick else 10_000)
     rounds = args.rounds or (1 if args.quick else 2)
     result = {"crossings": int(X.shape[0]), "chunk": CHUNK, "rounds": rounds, "load_average": os.getloadavg()}

@@ -4,7 +4,7 @@ A :class:`Crossing` holds a road's phases and cached crossing function; :meth:`C
 integrates a batch (buses x speeds) as stacks of crossings, one ODE per stack
 (:mod:`busopt.stack`), mapped over CasADi's threads; a batch of fewer than
 :data:`busopt.stack.MIN_STACKED` maps the one-crossing function over its columns instead, in chunks
-of at most :data:`CHUNK` columns, dealt out to balance the threads (:func:`thread_order`).
+of at most :data:`CHUNK` columns, dealt out to balance the threads (:func:`busopt.threads.thread_order`).
 :meth:`Crossing.comfort` filters those crossings' axle accelerations through Wk
 (:mod:`busopt.filtering`) for ``peak_weighted``, ``mtvv`` and ``vdv``, and maps the weighted
 crossing (one per CVODES call) for ``weighted_rms``. The accuracy regimes of the scans
@@ -18,7 +18,6 @@ import collections
 import dataclasses
 import functools
 import math
-import os
 import threading
 
 import casadi as ca
@@ -34,23 +33,12 @@ from .comfort import running_rms
 from .filtering import GAUSS_NODES, filter_samples
 from .finer_grids import FILTERED_METRICS, filter_groups, grouped_comfort
 from .phases import crossing_inputs, exposure_phases, plan_phases
-from .stack import MIN_STACKED, StackedBatch, map_threads, mapped, member_order, plan, stack_key, stacked_batch, step_key
+from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, stacked_batch, step_key
+from .threads import THREADS, map_threads, mapped, thread_order
 
-__all__ = [
-    "THREADS",
-    "CHUNK",
-    "BUILD_LOCK",
-    "SCAN_RELTOL",
-    "SPEED_SCAN_RELTOL",
-    "scan_options",
-    "thread_order",
-    "chunk_size",
-    "Crossing",
-    "forget_batches",
-]
+__all__ = ["THREADS", "CHUNK", "BUILD_LOCK", "SCAN_RELTOL", "SPEED_SCAN_RELTOL", "scan_options", "thread_order",
+           "chunk_size", "Crossing", "forget_batches"]
 
-#: Threads of the batch evaluations (``Function.map(n, "thread", THREADS)``).
-THREADS = max(1, min(os.cpu_count() or 1, 8))
 #: Largest number of crossings evaluated in one mapped call (bounds the memory of a batch).
 CHUNK = 128
 #: Most stacks of crossings (:mod:`busopt.stack`) in one mapped call (bounds the memory of a batch).
@@ -94,18 +82,6 @@ def scan_options(options, reltol: float):
     coarser output grid (:data:`SPEED_SCAN_SPACING`, :data:`SPEED_SCAN_MIN_SAMPLES`)."""
     return dataclasses.replace(options.loosened(reltol), sample_spacing=max(options.sample_spacing, SPEED_SCAN_SPACING),
                                min_samples=min(options.min_samples, SPEED_SCAN_MIN_SAMPLES))
-
-
-def thread_order(n: int) -> np.ndarray:
-    """The column order that balances a ``map(n, "thread", THREADS)`` call.
-
-    The mapped function hands each thread one contiguous block of columns, and the cost of a
-    crossing follows its inputs (a slow crossing takes more steps): a sorted batch of speeds would
-    give one thread nearly all the work. Dealing the columns out in turn gives every thread its
-    share of the range (measured: 77 sorted speeds in 76 ms, dealt out in 65 ms, serial 130 ms).
-    """
-    threads = min(THREADS, max(n, 1))
-    return np.concatenate([np.arange(t, n, threads) for t in range(threads)])
 
 
 def chunk_size(n: int) -> int:
@@ -307,10 +283,9 @@ class Crossing:
             False, a smaller batch, or buses of different wheelbases: one crossing per CVODES
             call, thread-mapped.
         blocks : tuple of int, optional
-            The columns as consecutive blocks of these sizes, each evaluated as if alone (its own
-            stacks, so its outputs are bit for bit those of a call of that block alone), the
-            stacks of blocks of one stack size in shared calls, dealt over the threads together:
-            the in-process sweep evaluates several chunks at once so (:func:`busopt.sweep.engine.evaluate_chunks`).
+            Consecutive blocks of columns of these sizes, each cut into its own stacks (its outputs
+            bit for bit those of the block alone), the stacks of all in shared calls over the
+            threads (:func:`busopt.sweep.engine.evaluate_chunks`).
         """
         buses, speeds = as_batch(buses, speeds)
         index = tuple(sorted(self.rows[r] for r in rows)) if rows is not None else tuple(range(len(self.rows)))
@@ -320,7 +295,7 @@ class Crossing:
             if key in _RECENT:
                 _RECENT.move_to_end(key)
                 return _RECENT[key].copy()
-        out = self._evaluate(buses, speeds, index, stacked) if blocks is None else self._blocks(buses, speeds, index, blocks)
+        out = self._evaluate(buses, speeds, index, stacked, blocks)
         if out.nbytes <= RECENT_BYTES and RECENT_BATCHES:
             with _RECENT_LOCK:
                 _RECENT[key] = out.copy()
@@ -328,70 +303,44 @@ class Crossing:
                     _RECENT.popitem(last=False)
         return out
 
-    def _evaluate(self, buses, speeds, index: tuple, stacked: bool) -> np.ndarray:
-        """:meth:`evaluate` of the rows ``index``, computed."""
-        n = speeds.size
-        out = np.full((len(self.rows), n, self.n_samples), np.nan)
-        if self._stacks(buses, stacked):
-            self._evaluate_stacked(buses, speeds, index, out)
-            return out
-        chunk = chunk_size(n)
-        batch = _batch(self.function, index, chunk)
-        for i, j, B, V in padded_chunks(buses, speeds, chunk):
-            Y = call_cvodes(batch, f"crossings of {self.name}", B, V, self.road)
-            out[list(index), i:j, :] = Y[:, : j - i, :]
-        return out
-
-    def _stacks(self, buses, stacked: bool) -> bool:
-        """Whether a batch of these columns is stacked: :data:`MIN_STACKED` or more, of one
-        wheelbase (one rear-wheel offset per stack)."""
-        lengths = buses[self._wheelbase_rows].sum(axis=0)
-        return stacked and lengths.size >= MIN_STACKED and bool(np.all(lengths == lengths[0]))
-
-    def _blocks(self, buses, speeds, index: tuple, blocks: tuple) -> np.ndarray:
-        """:meth:`evaluate` of consecutive ``blocks`` of columns, each as if alone: a block that is
-        stacked alone shares the calls of the blocks of its stack size (its stacks and their
-        members unchanged; thread-mapped stacks do not depend on their neighbours), the others
-        are evaluated alone."""
+    def _evaluate(self, buses, speeds, index: tuple, stacked: bool, blocks: tuple | None = None) -> np.ndarray:
+        """:meth:`evaluate` of the rows ``index``, computed: each block (one, without ``blocks``)
+        is cut into its own stacks, or, if it is not stacked, one crossing per CVODES call."""
         out = np.full((len(self.rows), speeds.size, self.n_samples), np.nan)
-        edges = np.cumsum((0, *blocks))
-        by_size: dict = {}
+        edges = np.cumsum((0, *(blocks or (speeds.size,))))
+        lengths = buses[self._wheelbase_rows].sum(axis=0)  # a stack has one rear-wheel offset
+        stacks: dict = {}  # stack size -> [(slots, step key of its slowest member)]
         for a, b in zip(edges[:-1], edges[1:]):
-            if not self._stacks(buses[:, a:b], True):
-                out[:, a:b] = self._evaluate(buses[:, a:b], speeds[a:b], index, True)
+            if not (stacked and b - a >= MIN_STACKED and np.all(lengths[a:b] == lengths[a])):
+                self._evaluate_alone(buses[:, a:b], speeds[a:b], index, out[:, a:b])
                 continue
             size, n_stacks = plan(b - a, THREADS)
             keys = step_key(self.model, buses[:, a:b], speeds[a:b])
             slots = member_order(keys, size, n_stacks, THREADS).reshape(n_stacks, size)
-            by_size.setdefault(size, []).extend(zip(a + slots, keys[slots].max(axis=1)))
-        for size, stacks in by_size.items():
-            self._call_stacks(buses, speeds, index, size, stacks, out)
+            stacks.setdefault(size, []).extend(zip(a + slots, keys[slots].max(axis=1)))
+        for size, found in stacks.items():
+            self._call_stacks(buses, speeds, index, size, found, out)
         return out
 
+    def _evaluate_alone(self, buses, speeds, index: tuple, out: np.ndarray) -> None:
+        """Crossings one per CVODES call, thread-mapped, into ``out`` (a view of the batch's)."""
+        chunk = chunk_size(speeds.size)
+        batch = _batch(self.function, index, chunk)
+        for i, j, B, V in padded_chunks(buses, speeds, chunk):
+            Y = call_cvodes(batch, f"crossings of {self.name}", B, V, self.road)
+            out[list(index), i:j, :] = Y[:, : j - i, :]
+
     def _call_stacks(self, buses, speeds, index: tuple, size: int, stacks: list, out: np.ndarray) -> None:
-        """Evaluate ``stacks`` (``(slots, step key of the slowest)`` pairs) of ``size``, at most
-        :data:`MAX_STACKS` a call, dealt to the threads by decreasing cost there and back
-        (thread 0, 1, 1, 0, ...: each thread gets a contiguous block of a map), into ``out``."""
+        """``stacks`` (``(slots, step key of the slowest)``) of ``size`` into ``out``, at most
+        :data:`MAX_STACKS` a call, dealt to the threads by decreasing cost there and back (0, 1,
+        1, 0, ...; a map gives a thread a contiguous block); a stack's result is its own."""
         stacks = sorted(stacks, key=lambda s: -s[1])
         key = stack_key(self.options.integrator_key)
         for first in range(0, len(stacks), MAX_STACKS):
             part = [s for s, _ in stacks[first : first + MAX_STACKS]]
             rank, back = np.arange(len(part)) % THREADS, (np.arange(len(part)) // THREADS) % 2 == 1
-            owner = np.where(back, THREADS - 1 - rank, rank)
-            slots = np.concatenate([part[j] for j in np.argsort(owner, kind="stable")])
+            slots = np.concatenate([part[j] for j in np.argsort(np.where(back, THREADS - 1 - rank, rank), kind="stable")])
             batch = _stacked_batch(self.model, self.structure, key, size, index, len(part))
-            Y = call_cvodes(batch, f"crossings of {self.name}", buses, speeds, self.road, slots)
-            out[np.ix_(index, slots)] = Y
-
-    def _evaluate_stacked(self, buses, speeds, index: tuple, out: np.ndarray) -> None:
-        """:meth:`evaluate` of a batch as stacked crossings (:mod:`busopt.stack`), into ``out``."""
-        size, n_stacks = plan(speeds.size, THREADS)
-        members = member_order(step_key(self.model, buses, speeds), size, n_stacks, THREADS)
-        key = stack_key(self.options.integrator_key)
-        for first in range(0, n_stacks, MAX_STACKS):
-            count = min(MAX_STACKS, n_stacks - first)
-            batch = _stacked_batch(self.model, self.structure, key, size, index, count)
-            slots = members[first * size : (first + count) * size]
             Y = call_cvodes(batch, f"crossings of {self.name}", buses, speeds, self.road, slots)
             out[np.ix_(index, slots)] = Y
 

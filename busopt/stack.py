@@ -51,27 +51,11 @@ from .crossing import model_output_row, phase_equations
 from .models import get_model
 from .models.common import RoadInput, output_rows, rate_name, unpack, wheelbase
 from .peaks import hermite_max
+from .threads import map_threads, mapped
 
-__all__ = [
-    "STACK_SIZE",
-    "STACK_TIGHTENING",
-    "MIN_STACKED",
-    "stack_key",
-    "step_key",
-    "stacked_crossing_function",
-    "SIZES",
-    "MAP_THREAD_LIMIT",
-    "map_threads",
-    "mapped",
-    "limit_map_threads",
-    "plan",
-    "member_order",
-    "StackedBatch",
-    "CONTACT_PATH",
-    "LIFT_OFF_MARGIN",
-    "ContactStackedBatch",
-    "stacked_batch",
-]
+__all__ = ["STACK_SIZE", "STACK_TIGHTENING", "MIN_STACKED", "stack_key", "step_key",
+           "stacked_crossing_function", "SIZES", "plan", "member_order", "StackedBatch", "CONTACT_PATH",
+           "LIFT_OFF_MARGIN", "ContactStackedBatch", "stacked_batch"]
 
 #: Most crossings per stack. Beyond 50 little is gained (module docstring: 0.89 against 0.72 ms
 #: per crossing at 100, under load), and the speed scan's 77 speeds ran fastest in stacks of 50
@@ -337,37 +321,6 @@ def stacked_crossing_function(model_name: str, structure: tuple, key: tuple, siz
         bus, speed, road, blocks = _chain(model_name, structure, key, size, rows)
     Y = ca.densify(ca.horzcat(*blocks))
     return ca.Function("stacked_crossing", [bus, speed, road], [Y], ["bus", "v", "road"], ["y"])
-
-
-#: At most this many threads in any of busopt's CasADi thread maps (None: as many as each asks).
-#: A sweep's Dask worker is one core of a cluster and sets 1 (:func:`busopt.sweep.engine.run_task`);
-#: batches are still cut into stacks for :data:`busopt.batch.THREADS` threads (:func:`plan`), and a
-#: map's elements do not depend on the threads that run them, so its rows are bit for bit those of
-#: the in-process engine.
-MAP_THREAD_LIMIT: int | None = None
-_MAPPED_BUILDERS: list = []
-
-
-def map_threads(n: int, threads: int) -> int:
-    """Threads of a CasADi ``map`` of ``n`` elements asked to run on ``threads``
-    (:data:`MAP_THREAD_LIMIT` applied)."""
-    return max(1, min(n, threads, MAP_THREAD_LIMIT or threads))
-
-
-def mapped(builder):
-    """Register the ``functools.lru_cache`` ``builder`` of thread-mapped functions: its cache is
-    dropped when :func:`limit_map_threads` changes the limit (its maps hold their thread count)."""
-    _MAPPED_BUILDERS.append(builder)
-    return builder
-
-
-def limit_map_threads(limit: int | None) -> None:
-    """Build every later CasADi map on at most ``limit`` threads (None: as many as asked)."""
-    global MAP_THREAD_LIMIT
-    if limit != MAP_THREAD_LIMIT:
-        MAP_THREAD_LIMIT = limit
-        for builder in _MAPPED_BUILDERS:
-            builder.cache_clear()
 
 
 #: Stack sizes that get built: a batch is cut into stacks of one of these (the last stacks padded

@@ -185,10 +185,10 @@ def test_in_process_chunks_evaluated_together_equal_each_chunk_alone(tmp_path, m
 
     problem, X, chunk = problem_of(load_config(_config(tmp_path, GRID)))
     chunks = [X.block(i * chunk, (i + 1) * chunk) for i in range(3)]
-    seen, blocks = [], Crossing._blocks
-    monkeypatch.setattr(Crossing, "_blocks", lambda self, *args: seen.append(args[-1]) or blocks(self, *args))
+    seen, call = [], Crossing._call_stacks
+    monkeypatch.setattr(Crossing, "_call_stacks", lambda self, *args: seen.append(len(args[-2])) or call(self, *args))
     together = evaluate_chunks(problem, chunks)
-    assert seen == [(chunk,) * 3]  # one evaluation of the three
+    assert seen == [6]  # one call of the three chunks' stacks (two each)
     for result, rows in zip(together, chunks):
         alone = evaluate_chunk(problem, rows)
         assert np.array_equal(result.values.view(np.int64), alone.values.view(np.int64))
@@ -550,16 +550,16 @@ def test_a_worker_is_one_core_its_maps_on_one_thread(tmp_path, cluster):
     """busopt's workers are single-threaded: their CasADi maps run on one thread (two workers on two
     cores would otherwise run four), while this process keeps its THREADS; the rows stay equal
     (the test above)."""
-    from busopt import stack
+    from busopt import threads
 
     _run(_config(tmp_path, GRID), tmp_path / "cluster", engine=cluster)
-    assert set(cluster.client.run(lambda: stack.MAP_THREAD_LIMIT).values()) == {1}
-    assert stack.MAP_THREAD_LIMIT is None and stack.map_threads(8, 2) == 2
-    stack.limit_map_threads(1)
+    assert set(cluster.client.run(lambda: threads.MAP_THREAD_LIMIT).values()) == {1}
+    assert threads.MAP_THREAD_LIMIT is None and threads.map_threads(8, 2) == 2
+    threads.limit_map_threads(1)
     try:
-        assert stack.map_threads(8, 2) == 1
+        assert threads.map_threads(8, 2) == 1
     finally:
-        stack.limit_map_threads(None)
+        threads.limit_map_threads(None)
 
 
 def test_the_cluster_gives_road_field_and_limit_rows_bit_for_bit(tmp_path, cluster):

@@ -7,7 +7,7 @@ import numpy as np
 
 from .. import interrupt
 from ..batch import THREADS
-from ..stack import map_threads
+from ..threads import map_threads
 from ..crossing import (OUTPUT_ROW, crossing_comfort_function, model_output_row, suspension_deflection_rows,
                         tyre_load_rows)
 from ..models.common import seat_mix

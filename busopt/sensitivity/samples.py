@@ -34,7 +34,7 @@ import casadi as ca
 import numpy as np
 
 from ..batch import BUILD_LOCK, THREADS, Crossing
-from ..stack import map_threads, mapped
+from ..threads import map_threads, mapped
 from ..bus import Bus, ParameterError
 from ..crossing import OUTPUT_ROW, crossing_comfort_function
 from ..models import contact_length, get_model

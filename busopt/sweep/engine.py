@@ -30,13 +30,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import interrupt, stack
+from .. import interrupt, threads
+from ..batch import THREADS
 from ..bus import Bus, ParameterError
 from ..models.common import unpack
 from ..phases import SolverOptions
 from ..sensitivity.parameters import perturbed
-from ..batch import THREADS
 from ..sensitivity.samples import CrossingSampler
+from .spec import DEFAULT_CHUNK
 
 __all__ = ["SweepProblem", "ChunkResult", "sampler", "evaluate_chunk", "evaluate_chunks", "run_task", "engine_evaluator", "InProcess",
            "DaskEngine",
@@ -335,10 +336,10 @@ def run_task(payload: bytes, X: np.ndarray) -> ChunkResult:
     """A worker's task: the pickled problem (unpickled and cached per process) and its rows.
 
     A single-threaded worker is one core (busopt's LocalCluster starts one per core; README,
-    Large sweeps): its CasADi maps run on one thread (:data:`busopt.stack.MAP_THREAD_LIMIT`), so
+    Large sweeps): its CasADi maps run on one thread (:data:`busopt.threads.MAP_THREAD_LIMIT`), so
     that N workers on N cores do not run N x THREADS threads. The rows do not change.
     """
-    stack.limit_map_threads(1 if _worker_threads() == 1 else None)
+    threads.limit_map_threads(1 if _worker_threads() == 1 else None)
     return evaluate_chunk(_problem(payload), X)
 
 
@@ -360,7 +361,7 @@ def _problem(payload: bytes) -> SweepProblem:
     return _PROBLEMS[digest]
 
 
-def engine_evaluator(engine, problem: SweepProblem, chunk: int = 64):
+def engine_evaluator(engine, problem: SweepProblem, chunk: int = DEFAULT_CHUNK):
     """``evaluate(X) -> (N, K)``: the rows ``X (N, D)`` in chunks of ``chunk`` on ``engine`` (the
     ``evaluate`` of :mod:`busopt.sensitivity.global_analysis`); a failed row raises (an index
     estimator cannot skip one)."""

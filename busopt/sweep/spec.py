@@ -14,7 +14,7 @@ random with a seed, the unscrambled Sobol sequence (SALib's points), or a CSV fi
 
     [sweep]
     outputs = ["peak_acceleration@9.0", "weighted_rms@9.0", "peak_deflection@front_axle"]
-    chunk = 64                                   # rows per task
+    chunk = 256                                  # rows per task
 
     [sweep.grid]                                 # or [sweep.samples]
     k_front = { linspace = [1.0e5, 2.0e5, 5] }   # N/m
@@ -51,8 +51,11 @@ from ..validity import check_speed
 __all__ = ["SweepSpec", "CHOICES", "LIMIT_OUTPUTS", "OPTIMUM_OUTPUTS", "ROAD_PREFIX", "parse_output", "sweep_rows", "Rows", "ArrayRows",
            "SpecRows", "DEFAULT_CHUNK"]
 
-#: Rows per task: the per-task overhead of Dask is ~2 ms, a chunk of 64 crossings takes ~0.1-1 s.
-DEFAULT_CHUNK = 64
+#: Rows per task. Measured (benchmarks/bench_sweep.py, 10^4 crossings, busopt's LocalCluster on the
+#: 2-core machine): a worker waits ~5-45 ms between two tasks (Dask's round trip), which at 64 rows
+#: (~70 ms a task) left each of 2 workers idle ~20 % of the time (2 workers 1.52x one); at 256
+#: 1.75x, and every engine ~20 % less CPU a crossing (stacks of 50 instead of 32).
+DEFAULT_CHUNK = 256
 _METHODS = ("random", "sobol", "csv")
 #: Largest number of rows a sweep may hold (10^8 rows x 8 columns: 6.4 GB of float64 in memory).
 MAX_ROWS = 100_000_000
