@@ -1,12 +1,13 @@
 """Where a sweep's tasks run: in this process, on a LocalCluster busopt starts, or on a Dask cluster.
 
-A task is one chunk of rows (:data:`busopt.sweep.spec.DEFAULT_CHUNK` by default, >= 50 crossings:
-Dask's per-task overhead is ~2 ms). It evaluates the rows through
+A task is one chunk of rows (:data:`busopt.sweep.spec.DEFAULT_CHUNK` by default: a worker waits
+5-45 ms between tasks). It evaluates the rows through
 :class:`busopt.sensitivity.samples.CrossingSampler` (stacked crossings, thread-mapped); when CVODES
 fails on the chunk, each row is evaluated alone and a row that fails alone is recorded as failed
 with its message (its neighbours then carry the one-crossing accuracy of a row alone, within the
 run's tolerances of the stacked values). The outcome of a chunk depends only on its rows, so every
-engine gives the same rows bit for bit.
+engine gives the same rows bit for bit: in process several chunks share one evaluation, each cut
+into its own stacks (:func:`evaluate_chunks`); a single-threaded worker maps on one thread.
 
 Each worker process builds the CasADi functions once, on its first task of a problem (a cache by
 the problem's hash, :func:`sampler`). Rebuilding beats shipping serialised functions
