@@ -31,11 +31,23 @@ from .models import get_model
 from .models.common import unpack, wheelbase
 from .stack import N_INPUT, _road_function, affine_matrices
 
-__all__ = ["GAUSS_NODES", "BLOCK", "BLOCK_EFOLDS", "MAX_CONDITION", "exact_path", "evaluate"]
+__all__ = ["GAUSS_NODES", "MAX_ANGLE", "SMOOTH_SHAPES", "BLOCK", "BLOCK_EFOLDS", "MAX_CONDITION", "exact_path",
+           "road_inputs", "evaluate"]
 
-#: Gauss-Legendre nodes per sample interval for the road-input integral (exact for polynomials of
-#: degree 2 GAUSS_NODES - 1 in s).
+#: Gauss-Legendre nodes per quadrature interval for the road-input integral (exact for polynomials
+#: of degree 2 GAUSS_NODES - 1 in s).
 GAUSS_NODES = 8
+#: Largest phase angle [rad] the integrand turns through across one quadrature interval: the
+#: fastest mode's ``|lambda| dt`` plus the road's ``2 pi dx / length`` (:func:`_substeps`). A
+#: sample interval beyond it is split into equal quadrature intervals. Measured against the exact
+#: cosine oracle: at 1.6 rad (the scans' 0.2 m grid at 1 m/s) within 4e-13 with 8 nodes (6 nodes:
+#: 6e-12, 4 nodes: 3e-6).
+MAX_ANGLE = 2.0
+#: The shapes whose height is analytic inside a segment, and the parameter that is their length
+#: scale (a cosine's wavelength, a hump's chord; None: a polynomial of degree <= 2, which the rule
+#: integrates exactly). Other shapes (measured profiles, ISO 8608 roads, footprint averages) go
+#: through CVODES.
+SMOOTH_SHAPES = {"flat": None, "linear": None, "cosine": 1, "raised-cosine": 1, "arc": 1, "parabola": None}
 #: Most samples per block of the modal recurrence, and the largest decay (or growth) of a mode
 #: across a block, e-folds: inside a block the sums are scaled by ``mu^-i`` (at most e^10 = 2e4).
 BLOCK, BLOCK_EFOLDS = 64, 10.0
@@ -46,10 +58,10 @@ MAX_CONDITION = 1e8
 
 def exact_path(crossing) -> bool:
     """True when ``crossing`` (:class:`busopt.batch.Crossing`) can be evaluated here: an affine
-    model and no measured profile in its phases."""
+    model (not a nonsmooth one) on roads of :data:`SMOOTH_SHAPES` only."""
     if getattr(get_model(crossing.model), "nonsmooth", False):
         return False
-    if any("profile" in shape.key for front, rear, _ in crossing.structure for shape in (front, rear)):
+    if any(shape.key not in SMOOTH_SHAPES for front, rear, _ in crossing.structure for shape in (front, rear)):
         return False
     return affine_matrices(crossing.model, tuple(range(len(crossing.rows))), False) is not None
 
@@ -67,6 +79,38 @@ def _road_at(front, rear, n: int) -> ca.Function:
     road = _road_function(front, rear)
     tau, r = ca.MX.sym("tau", 1, n), ca.MX.sym("r", road.size1_in(1))
     return ca.Function("road_at", [tau, r], [ca.densify(road.map(n)(tau, ca.repmat(r, 1, n)))])
+
+
+@functools.lru_cache(maxsize=64)
+def road_inputs(front, rear, n: int, sub: int, r: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """The road input ``u`` of a phase (its road vector ``r``, wheelbase last) at its ``n``
+    samples (n, N_INPUT) and at the Gauss nodes of its ``(n - 1) sub`` quadrature intervals
+    (intervals, nodes, N_INPUT); a flat phase's, constant, broadcast. Read-only; cached (the road
+    is the same for every bus and speed)."""
+    s, _ = _gauss()
+    steps = (n - 1) * sub
+    if front.key == rear.key == "flat":
+        u0 = np.asarray(_road_at(front, rear, 1)(0.0, np.array(r))).ravel()
+        return np.broadcast_to(u0, (n, N_INPUT)), np.broadcast_to(u0, (steps, s.size, N_INPUT))
+    taus = np.concatenate([np.linspace(0.0, 1.0, n), ((np.arange(steps)[:, None] + s[None, :]) / steps).ravel()])
+    u = np.asarray(_road_at(front, rear, taus.size)(taus[None, :], np.array(r))).T
+    u.setflags(write=False)
+    return u[:n], u[n:].reshape(steps, s.size, N_INPUT)
+
+
+def _substeps(front, rear, r: np.ndarray, lam, ell: float, n: int) -> int:
+    """Quadrature intervals per sample interval of a phase: enough that none turns through more
+    than :data:`MAX_ANGLE` (the fastest mode of ``ell lam`` over the interval, plus the road's
+    angle over the shortest length scale of its two shapes)."""
+    d = 1.0 / (n - 1)
+    angle = float(np.max(np.abs(lam))) * ell * d
+    i = 3  # r = [x0, x1, front start, front theta, rear start, rear theta, wheelbase]
+    for shape in (front, rear):
+        scale = SMOOTH_SHAPES[shape.key]
+        if scale is not None:
+            angle += 2 * np.pi * ell * d / abs(float(r[i + scale]))
+        i += shape.n_params + 1
+    return max(1, int(np.ceil(angle / MAX_ANGLE)))
 
 
 def _dense(nonzeros: np.ndarray, sparsity: ca.Sparsity, members: int) -> np.ndarray:
@@ -92,9 +136,12 @@ def _modes(J: np.ndarray):
     """Eigenvalues, eigenvectors and their inverse of every member's ``J`` (members, nx, nx), or
     None when some ``J`` is too close to defective (:data:`MAX_CONDITION`)."""
     lam, V = np.linalg.eig(J)
-    if not np.all(np.isfinite(lam)) or np.max(np.linalg.cond(V)) > MAX_CONDITION:
+    Vinv = np.linalg.inv(V)
+    # The product of the Frobenius norms bounds the 2-norm condition number from above.
+    condition = np.linalg.norm(V, axis=(-2, -1)) * np.linalg.norm(Vinv, axis=(-2, -1))
+    if not np.all(np.isfinite(condition)) or np.max(condition) > MAX_CONDITION:
         return None
-    return lam, V, np.linalg.inv(V)
+    return lam, V, Vinv
 
 
 def _forcing(lam, V, Vinv, G: np.ndarray, u_nodes: np.ndarray, d: float) -> np.ndarray:
@@ -102,11 +149,12 @@ def _forcing(lam, V, Vinv, G: np.ndarray, u_nodes: np.ndarray, d: float) -> np.n
     e^{J d (1-s)} G u(tau_k + s d) d ds`` (members, nx, steps), from ``u`` at the Gauss nodes of
     every interval (steps, nodes, N_INPUT); ``J = V diag(lam) V^-1``."""
     s, w = _gauss()
-    weights = (w * d)[None, :, None] * np.exp(lam[:, None, :] * (d * (1.0 - s))[None, :, None])  # (m, q, nx)
-    W = Vinv @ G  # (m, nx, N_INPUT)
-    Wu = W @ u_nodes.reshape(-1, N_INPUT).T  # (m, nx, steps q)
-    m, nx = lam.shape
-    return np.einsum("mqi,mikq->mik", weights, Wu.reshape(m, nx, -1, s.size))
+    e = (w * d)[None, :, None] * np.exp(lam[:, None, :] * (d * (1.0 - s))[None, :, None])  # (m, q, nx)
+    # The weighted e^{J d (1 - s_q)} G (real), then one real product with every interval's nodes.
+    Psi = ((V[:, None] * e[:, :, None, :]) @ (Vinv @ G)[:, None]).real  # (m, q, nx, N_INPUT)
+    m, q, nx, ni = Psi.shape
+    b = Psi.transpose(0, 2, 1, 3).reshape(m * nx, q * ni) @ u_nodes.reshape(-1, q * ni).T  # (m nx, steps)
+    return Vinv @ b.reshape(m, nx, -1)
 
 
 def _recurrence(mu: np.ndarray, c: np.ndarray, z0: np.ndarray) -> np.ndarray:
@@ -157,19 +205,18 @@ def evaluate(crossing, buses, speeds, rows):
         return None
     lam1, V, Vinv = modes
     CV = C @ V
-    s, _ = _gauss()
     out = np.full((len(crossing.rows), speeds.size, crossing.n_samples), np.nan)
     z, i, first = np.zeros(lam1.shape, dtype=complex), 0, 0
     for front, rear, n in crossing.structure:
         k = 4 + front.n_params + rear.n_params
         r, ell = np.append(crossing.road[i : i + k], L), crossing.road[i + 1] - crossing.road[i]
         i += k
-        d = 1.0 / (n - 1)
-        taus = np.concatenate([np.linspace(0.0, 1.0, n), ((np.arange(n - 1)[:, None] + s[None, :]) * d).ravel()])
-        u = np.asarray(_road_at(front, rear, taus.size)(taus[None, :], r)).T  # (points, N_INPUT)
-        c = _forcing(ell * lam1, V, Vinv, ell * G1, u[n:].reshape(n - 1, s.size, N_INPUT), d)
-        Z = _recurrence(np.exp(ell * lam1 * d), c, z)  # (members, nx, samples)
+        sub = _substeps(front, rear, r, lam1, ell, n)
+        u, u_nodes = road_inputs(front, rear, n, sub, tuple(r))
+        d = 1.0 / ((n - 1) * sub)
+        c = _forcing(ell * lam1, V, Vinv, ell * G1, u_nodes, d)
+        Z = _recurrence(np.exp(ell * lam1 * d), c, z)[..., ::sub]  # (members, nx, samples)
         z = Z[..., -1]
-        out[list(index), :, first : first + n] = ((CV @ Z).real + D @ u[:n].T).transpose(1, 0, 2)
+        out[list(index), :, first : first + n] = ((CV @ Z).real + D @ u.T).transpose(1, 0, 2)
         first += n
     return out
