@@ -23,10 +23,12 @@ path (:func:`exact_path`); everything else integrates with CVODES.
 from __future__ import annotations
 
 import functools
+import threading
 
 import casadi as ca
 import numpy as np
 
+from .batch import BUILD_LOCK, as_batch
 from .models import get_model
 from .models.common import unpack, wheelbase
 from .stack import N_INPUT, _road_function, affine_matrices
@@ -73,8 +75,18 @@ def _gauss() -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (s + 1.0), 0.5 * w
 
 
-@functools.lru_cache(maxsize=256)
+#: One CasADi function is not to be called from two threads at once (the optimiser's workers run
+#: speed limits side by side): every call here holds this lock (they are short).
+_CALL_LOCK = threading.Lock()
+
+
 def _road_at(front, rear, n: int) -> ca.Function:
+    with BUILD_LOCK:
+        return _new_road_at(front, rear, n)
+
+
+@functools.lru_cache(maxsize=256)
+def _new_road_at(front, rear, n: int) -> ca.Function:
     """The phase's road input mapped over ``n`` values of tau: ``(tau (1 x n), r) -> u (N_INPUT x n)``."""
     road = _road_function(front, rear)
     tau, r = ca.MX.sym("tau", 1, n), ca.MX.sym("r", road.size1_in(1))
@@ -90,10 +102,12 @@ def road_inputs(front, rear, n: int, sub: int, r: tuple) -> tuple[np.ndarray, np
     s, _ = _gauss()
     steps = (n - 1) * sub
     if front.key == rear.key == "flat":
-        u0 = np.asarray(_road_at(front, rear, 1)(0.0, np.array(r))).ravel()
+        with _CALL_LOCK:
+            u0 = np.asarray(_road_at(front, rear, 1)(0.0, np.array(r))).ravel()
         return np.broadcast_to(u0, (n, N_INPUT)), np.broadcast_to(u0, (steps, s.size, N_INPUT))
     taus = np.concatenate([np.linspace(0.0, 1.0, n), ((np.arange(steps)[:, None] + s[None, :]) / steps).ravel()])
-    u = np.asarray(_road_at(front, rear, taus.size)(taus[None, :], np.array(r))).T
+    with _CALL_LOCK:
+        u = np.asarray(_road_at(front, rear, taus.size)(taus[None, :], np.array(r))).T
     u.setflags(write=False)
     return u[:n], u[n:].reshape(steps, s.size, N_INPUT)
 
@@ -121,11 +135,19 @@ def _dense(nonzeros: np.ndarray, sparsity: ca.Sparsity, members: int) -> np.ndar
     return out
 
 
+@functools.lru_cache(maxsize=64)
+def _mapped(fn: ca.Function, m: int) -> ca.Function:
+    return fn.map(m)
+
+
 def _member_matrices(model: str, rows: tuple, buses: np.ndarray, speeds: np.ndarray, ell: float):
     """``J, G, C, D`` of every member on a phase of length ``ell`` [m]: (members, ., .) each."""
     fn, J_sparsity, C_sparsity = affine_matrices(model, rows, False)
     m = speeds.size
-    J, Gt, C, Dt = fn.map(m)(buses, speeds[None, :], np.full((1, m), ell))
+    with BUILD_LOCK:
+        mapped = _mapped(fn, m)
+    with _CALL_LOCK:
+        J, Gt, C, Dt = mapped(buses, speeds[None, :], np.full((1, m), ell))
     nx, nr = J_sparsity.size1(), C_sparsity.size1()
     G = np.asarray(Gt).reshape(N_INPUT, m, nx).transpose(1, 2, 0)
     D = np.asarray(Dt).reshape(N_INPUT, m, nr).transpose(1, 2, 0)
@@ -194,8 +216,6 @@ def evaluate(crossing, buses, speeds, rows):
         [m/s]
     rows : sequence of str
     """
-    from .batch import as_batch  # the batch module imports this one's users
-
     buses, speeds = as_batch(buses, speeds)
     index = tuple(sorted(crossing.rows[r] for r in rows))
     L = float(wheelbase(unpack(get_model(crossing.model), buses[:, 0])))

@@ -49,6 +49,7 @@ from .batch import (  # noqa: F401  (the engine's batch names, importable from h
     scan_options,
     thread_order,
 )
+from . import exponential
 from .band_edges import refine_crossings
 from .bus import ParameterError
 from .comfort import ComfortCriterion
@@ -93,6 +94,21 @@ def road_names(routes) -> list[str]:
 
 
 _ACCELERATION_ROWS = ("ddz_front", "ddz_rear", "jerk_front", "jerk_rear")
+#: Evaluate the peak criterion of an affine model on closed-form roads by exact discretisation
+#: (:mod:`busopt.exponential`) rather than CVODES; False: the engine's batches (the benchmarks'
+#: baseline in the same process).
+EXACT = True
+
+
+def _accelerations(crossing: Crossing, bus_vector, speeds) -> np.ndarray:
+    """The rows the peak criterion reads (:data:`_ACCELERATION_ROWS`), ``Y[row, speed, sample]``:
+    by exact discretisation where :func:`busopt.exponential.exact_path` allows (and while
+    :data:`EXACT`), else from the engine's batch (CVODES)."""
+    if EXACT and exponential.exact_path(crossing):
+        Y = exponential.evaluate(crossing, bus_vector, speeds, _ACCELERATION_ROWS)
+        if Y is not None:
+            return Y
+    return crossing.evaluate(bus_vector, speeds, _ACCELERATION_ROWS)
 
 
 def _components(crossing: Crossing, buses: list, seats, speeds, metric: str = "peak") -> np.ndarray:
@@ -108,7 +124,7 @@ def _components(crossing: Crossing, buses: list, seats, speeds, metric: str = "p
     extremes = sorted({min(seats), max(seats)})
     out = []
     for bus_vector in buses:
-        Y = crossing.evaluate(bus_vector, speeds, _ACCELERATION_ROWS)
+        Y = _accelerations(crossing, bus_vector, speeds)
         for x_seat in extremes:
             acc, jerk = crossing.seat_motion(Y, x_seat)
             out.append(hermite_peak(t, acc, jerk, crossing.runs))
