@@ -175,8 +175,10 @@ def _forcing(lam, V, Vinv, G: np.ndarray, u_nodes: np.ndarray, d: float) -> np.n
     # The weighted e^{J d (1 - s_q)} G (real), then one real product with every interval's nodes.
     Psi = ((V[:, None] * e[:, :, None, :]) @ (Vinv @ G)[:, None]).real  # (m, q, nx, N_INPUT)
     m, q, nx, ni = Psi.shape
-    b = Psi.transpose(0, 2, 1, 3).reshape(m * nx, q * ni) @ u_nodes.reshape(-1, q * ni).T  # (m nx, steps)
-    return Vinv @ b.reshape(m, nx, -1)
+    # One product per member, (nx, q N_INPUT) x (q N_INPUT, steps): small enough that OpenBLAS
+    # does not start its threads (one product for the whole batch did, and spent 3x the CPU).
+    b = Psi.transpose(0, 2, 1, 3).reshape(m, nx, q * ni) @ u_nodes.reshape(-1, q * ni).T  # (m, nx, steps)
+    return Vinv @ b
 
 
 def _recurrence(mu: np.ndarray, c: np.ndarray, z0: np.ndarray) -> np.ndarray:
