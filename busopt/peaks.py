@@ -97,25 +97,63 @@ def hermite_peak(t: np.ndarray, f: np.ndarray, df: np.ndarray, runs: list[slice]
     f, df = np.asarray(f, dtype=float), np.asarray(df, dtype=float)
     t = np.broadcast_to(np.asarray(t, dtype=float), f.shape)
     best = np.zeros(f.shape[:-1])
-    for run in runs:
-        tt, ff, dd = t[..., run], f[..., run], df[..., run]
+    for first, last, joins in _spans(runs, f.shape[-1]):
+        tt, ff, dd = t[..., first:last], f[..., first:last], df[..., first:last]
         best = np.maximum(best, np.max(np.abs(ff), axis=-1))
-        if tt.shape[-1] < 2:
-            continue
-        h = np.diff(tt, axis=-1)
-        f0, f1, m0, m1 = ff[..., :-1], ff[..., 1:], dd[..., :-1] * h, dd[..., 1:] * h
-        a, b, c = hermite_coefficients(f0, f1, m0, m1)
-        # Stationary points of a s^3 + b s^2 + c s + f0 on (0, 1): 3a s^2 + 2b s + c = 0.
-        root = np.sqrt(np.maximum(b * b - 3 * a * c, 0.0))
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            quad = np.abs(a) > 1e-14 * (np.abs(b) + np.abs(c) + 1e-300)
-            for s in ((-b + root) / (3 * a), (-b - root) / (3 * a)):
-                s = np.where(quad, s, -c / (2 * b))
-                ok = np.isfinite(s) & (s > 0) & (s < 1)
-                if ok.any():
-                    val = np.where(ok, hermite_cubic(a, b, c, f0, s), 0.0)
-                    best = np.maximum(best, np.max(np.abs(val), axis=-1))
+        if tt.shape[-1] >= 2:
+            best = np.maximum(best, _between_samples(tt, ff, dd, joins, best))
     return float(best) if best.ndim == 0 else best
+
+
+def _spans(runs: list[slice], n: int) -> list:
+    """``(first, last, joins)`` per stretch of consecutive ``runs`` (each run starting where the
+    previous one stopped): one numpy pass per stretch, not per run (a crossing's phases are
+    consecutive); ``joins`` the intervals of the stretch between two runs (no interpolant there)."""
+    spans = []
+    for run in runs:
+        first, last, _ = run.indices(n)
+        if spans and spans[-1][1] == first and last > first:
+            spans[-1][1] = last
+            spans[-1][2].append(first - spans[-1][0] - 1)
+        elif last > first:
+            spans.append([first, last, []])
+    return spans
+
+
+def _between_samples(tt: np.ndarray, ff: np.ndarray, dd: np.ndarray, joins: list, sampled: np.ndarray) -> np.ndarray:
+    """Max |f| of the interpolant at its stationary points inside the intervals of one stretch of
+    samples that can beat ``sampled`` (per series), ignoring the intervals ``joins`` (0 where none
+    does).
+
+    On ``s`` in [0, 1] the interpolant is ``h00 f0 + h01 f1 + h10 m0 + h11 m1`` with ``h00, h01``
+    in [0, 1] summing to 1 and ``|h10|, |h11| <= 4/27``: ``|p| <= max(|f0|, |f1|) + 4/27 (|m0| +
+    |m1|)``. Only the intervals whose bound exceeds ``sampled`` are solved (a few near each peak).
+    """
+    h = np.diff(tt, axis=-1)
+    m0, m1 = dd[..., :-1] * h, dd[..., 1:] * h
+    absf = np.abs(ff)
+    bound = np.maximum(absf[..., :-1], absf[..., 1:]) + (4.0 / 27.0) * (np.abs(m0) + np.abs(m1))
+    candidate = bound > np.asarray(sampled)[..., None]
+    candidate[..., joins] = False
+    where = np.nonzero(candidate)
+    best = np.zeros(ff.shape[:-1])
+    if not where[0].size:
+        return best
+    f0, f1 = ff[..., :-1][where], ff[..., 1:][where]
+    a, b, c = hermite_coefficients(f0, f1, m0[where], m1[where])
+    peak = np.zeros(f0.shape)
+    # Stationary points of a s^3 + b s^2 + c s + f0 on (0, 1): 3a s^2 + 2b s + c = 0.
+    root = np.sqrt(np.maximum(b * b - 3 * a * c, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        quad = np.abs(a) > 1e-14 * (np.abs(b) + np.abs(c) + 1e-300)
+        for s in ((-b + root) / (3 * a), (-b - root) / (3 * a)):
+            s = np.where(quad, s, -c / (2 * b))
+            ok = np.isfinite(s) & (s > 0) & (s < 1)
+            peak = np.maximum(peak, np.abs(np.where(ok, hermite_cubic(a, b, c, f0, s), 0.0)))
+    if best.ndim == 0:
+        return np.max(peak)
+    np.maximum.at(best, where[:-1], peak)
+    return best
 
 
 def hermite_max(t: np.ndarray, f: np.ndarray, df: np.ndarray, runs: list[slice]):
