@@ -155,25 +155,37 @@ def _member_matrices(model: str, rows: tuple, buses: np.ndarray, speeds: np.ndar
 
 
 def _modes(J: np.ndarray):
-    """Eigenvalues, eigenvectors and their inverse of every member's ``J`` (members, nx, nx), or
-    None when some ``J`` is too close to defective (:data:`MAX_CONDITION`)."""
+    """The modes of every member's real ``J`` (members, nx, nx): ``(lam, V, Vinv, weight)`` with
+    ``J = V diag(lam) V^-1`` over the modes kept, or None when some ``J`` is too close to
+    defective (:data:`MAX_CONDITION`).
+
+    A complex mode's conjugate evolves as its conjugate: where every member has the same number
+    of real modes, only the real modes and those of positive imaginary part are kept, ``weight``
+    2 for the latter (``X = Re sum weight V z``), half the work; else every mode, weight 1.
+    """
     lam, V = np.linalg.eig(J)
     Vinv = np.linalg.inv(V)
     # The product of the Frobenius norms bounds the 2-norm condition number from above.
     condition = np.linalg.norm(V, axis=(-2, -1)) * np.linalg.norm(Vinv, axis=(-2, -1))
     if not np.all(np.isfinite(condition)) or np.max(condition) > MAX_CONDITION:
         return None
-    return lam, V, Vinv
+    keep = lam.imag >= 0  # LAPACK: a conjugate pair is consecutive, positive imaginary part first
+    if np.all(keep == keep[0]) and np.all(lam.imag[:, keep[0]] >= 0):
+        k = np.flatnonzero(keep[0])
+        weight = np.where(lam.imag[:, k] > 0, 2.0, 1.0)
+        return lam[:, k], V[:, :, k], Vinv[:, k, :], weight
+    return lam, V, Vinv, np.ones(lam.shape)
 
 
-def _forcing(lam, V, Vinv, G: np.ndarray, u_nodes: np.ndarray, d: float) -> np.ndarray:
+def _forcing(modes, G: np.ndarray, u_nodes: np.ndarray, d: float) -> np.ndarray:
     """The road's contribution to every step in modal coordinates, ``c_k = V^-1 int_0^1
-    e^{J d (1-s)} G u(tau_k + s d) d ds`` (members, nx, steps), from ``u`` at the Gauss nodes of
-    every interval (steps, nodes, N_INPUT); ``J = V diag(lam) V^-1``."""
+    e^{J d (1-s)} G u(tau_k + s d) d ds`` (members, modes, steps), from ``u`` at the Gauss nodes
+    of every interval (steps, nodes, N_INPUT); ``modes`` of ``J`` as :func:`_modes` gives them."""
+    lam, V, Vinv, weight = modes
     s, w = _gauss()
-    e = (w * d)[None, :, None] * np.exp(lam[:, None, :] * (d * (1.0 - s))[None, :, None])  # (m, q, nx)
+    e = (w * d)[None, :, None] * np.exp(lam[:, None, :] * (d * (1.0 - s))[None, :, None])  # (m, q, modes)
     # The weighted e^{J d (1 - s_q)} G (real), then one real product with every interval's nodes.
-    Psi = ((V[:, None] * e[:, :, None, :]) @ (Vinv @ G)[:, None]).real  # (m, q, nx, N_INPUT)
+    Psi = (((V * weight[:, None, :])[:, None] * e[:, :, None, :]) @ (Vinv @ G)[:, None]).real  # (m, q, nx, N_INPUT)
     m, q, nx, ni = Psi.shape
     # One product per member, (nx, q N_INPUT) x (q N_INPUT, steps): small enough that OpenBLAS
     # does not start its threads (one product for the whole batch did, and spent 3x the CPU).
@@ -225,8 +237,8 @@ def evaluate(crossing, buses, speeds, rows):
     modes = _modes(J1)
     if modes is None:
         return None
-    lam1, V, Vinv = modes
-    CV = C @ V
+    lam1, V, Vinv, weight = modes
+    CV = C @ (V * weight[:, None, :])
     out = np.full((len(crossing.rows), speeds.size, crossing.n_samples), np.nan)
     z, i, first = np.zeros(lam1.shape, dtype=complex), 0, 0
     for front, rear, n in crossing.structure:
@@ -236,7 +248,7 @@ def evaluate(crossing, buses, speeds, rows):
         sub = _substeps(front, rear, r, lam1, ell, n)
         u, u_nodes = road_inputs(front, rear, n, sub, tuple(r))
         d = 1.0 / ((n - 1) * sub)
-        c = _forcing(ell * lam1, V, Vinv, ell * G1, u_nodes, d)
+        c = _forcing((ell * lam1, V, Vinv, weight), ell * G1, u_nodes, d)
         Z = _recurrence(np.exp(ell * lam1 * d), c, z)[..., ::sub]  # (members, nx, samples)
         z = Z[..., -1]
         out[list(index), :, first : first + n] = ((CV @ Z).real + D @ u.T).transpose(1, 0, 2)
