@@ -31,7 +31,7 @@ import numpy as np
 from .batch import BUILD_LOCK, as_batch
 from .models import get_model
 from .models.common import unpack, wheelbase
-from .stack import N_INPUT, _road_function, affine_matrices
+from .stack import N_INPUT, affine_matrices, road_function
 
 __all__ = ["GAUSS_NODES", "MAX_ANGLE", "SMOOTH_SHAPES", "BLOCK", "BLOCK_EFOLDS", "MAX_CONDITION", "exact_path",
            "road_inputs", "evaluate"]
@@ -88,7 +88,7 @@ def _road_at(front, rear, n: int) -> ca.Function:
 @functools.lru_cache(maxsize=256)
 def _new_road_at(front, rear, n: int) -> ca.Function:
     """The phase's road input mapped over ``n`` values of tau: ``(tau (1 x n), r) -> u (N_INPUT x n)``."""
-    road = _road_function(front, rear)
+    road = road_function(front, rear)
     tau, r = ca.MX.sym("tau", 1, n), ca.MX.sym("r", road.size1_in(1))
     return ca.Function("road_at", [tau, r], [ca.densify(road.map(n)(tau, ca.repmat(r, 1, n)))])
 

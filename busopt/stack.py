@@ -57,7 +57,7 @@ __all__ = [
     "STACK_TIGHTENING",
     "MIN_STACKED",
     "stack_key",
-    "step_key",
+    "step_key", "road_function",
     "stacked_crossing_function",
     "SIZES",
     "plan",
@@ -129,7 +129,7 @@ def _road_derivatives(shape, start, theta, xw, behind) -> list:
 
 
 @functools.lru_cache(maxsize=None)
-def _road_function(front, rear) -> ca.Function:
+def road_function(front, rear) -> ca.Function:
     """``(tau, r) -> u`` (N_INPUT): the road input of a phase, ``r = [x0, x1, front start, front
     theta, rear start, rear theta, wheelbase]`` shared by every member."""
     sym = ca.MX if "profile" in front.key + rear.key else ca.SX
@@ -208,7 +208,7 @@ def _affine_phase(model_name: str, front, rear, n_samples: int, key: tuple, size
     matrix products: ``(X0, J, G, C, D, r) -> (X_end, Y)``, ``G`` and ``D`` the members' matrices
     stacked vertically; ``Y`` (size n_rows x n_samples) with row ``k n_rows + i`` for member
     ``k``'s output ``rows[i]``."""
-    road = _road_function(front, rear)
+    road = road_function(front, rear)
     fn, J_sparsity, C_sparsity = affine_matrices(model_name, rows, in_contact)
     nx, n_rows = J_sparsity.size1(), C_sparsity.size1()
     Jp = ca.MX.sym("J", J_sparsity.nnz() * size)
