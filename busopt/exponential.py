@@ -164,9 +164,10 @@ def _modes(J: np.ndarray):
     2 for the latter (``X = Re sum weight V z``), half the work; else every mode, weight 1.
     """
     lam, V = np.linalg.eig(J)
-    Vinv = np.linalg.inv(V)
-    # The product of the Frobenius norms bounds the 2-norm condition number from above.
-    condition = np.linalg.norm(V, axis=(-2, -1)) * np.linalg.norm(Vinv, axis=(-2, -1))
+    with np.errstate(all="ignore"):  # a defective J: V singular, its inverse huge or not finite
+        Vinv = np.linalg.inv(V)
+        # The product of the Frobenius norms bounds the 2-norm condition number from above.
+        condition = np.linalg.norm(V, axis=(-2, -1)) * np.linalg.norm(Vinv, axis=(-2, -1))
     if not np.all(np.isfinite(condition)) or np.max(condition) > MAX_CONDITION:
         return None
     keep = lam.imag >= 0  # LAPACK: a conjugate pair is consecutive, positive imaginary part first
