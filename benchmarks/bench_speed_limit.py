@@ -1,6 +1,7 @@
 #!/usr/bin/env python
 """One speed limit (``speed_limits()``, ``halfcar``, peak |a|): where its time goes, against the
-previous root finding in the same process, and against brute force.
+same search through CVODES and against the previous root finding in the same process, and
+against brute force.
 
 Cases (default settings: 1-20 m/s, scan step 0.25 m/s, tolerance 0.01 m/s; default
 ``SolverOptions``; flat tail 20 m):
@@ -11,19 +12,23 @@ Cases (default settings: 1-20 m/s, scan step 0.25 m/s, tolerance 0.01 m/s; defau
 ``city-hump``
     city-bus-12m over a 75 mm x 3.7 m round-top hump, peak |a| <= 0.5 g.
 
-Per case, timed interleaved (median of warm runs; ``baseline.py``), the remembered batches cleared
-before every call:
+Per case, timed interleaved (median of warm runs; ``baseline.py``), the remembered batches and
+road inputs cleared before every call (a fresh search):
 
 ``current``
-    ``speed_limits()`` as it is.
+    ``speed_limits()`` as it is: its crossings by exact discretisation (``busopt.exponential``).
+``cvodes``
+    The same search with ``speed_limit.EXACT = False``: the engine's CVODES batches (the scan
+    stacked at its tolerance, the root-finding pairs at the run's).
 ``regula falsi``
-    The same with the root finding's estimates from the bracket ends only (Illinois regula falsi,
-    bisection-safeguarded: the method before the interpolated estimates).
+    ``current`` with the root finding's estimates from the bracket ends only (Illinois regula
+    falsi, bisection-safeguarded: the method before the interpolated estimates).
 
-and the breakdown of one call: the scan (speeds, ms) and each root-finding step (crossings, ms),
-from the engine's batch evaluations. Accuracy: the limit against a bisection to 1e-4 m/s on
-independent ``simulate()`` crossings at the same solver options (it must lie within the
-tolerance below the brute-force edge, and be comfortable there). Goal (issue 19): <= 20 ms.
+and CPU time per call (``time.process_time``: both threads), and the breakdown of one call: the
+scan (speeds, ms) and each root-finding step (crossings, ms). Accuracy: the limit against a
+bisection to 1e-4 m/s on independent ``simulate()`` crossings (CVODES) at the same solver options
+(it must lie within the tolerance below the brute-force edge, and be comfortable there).
+Goal (issue 19): <= 20 ms.
 
 Usage::
 
@@ -48,7 +53,7 @@ for _p in (ROOT, ROOT / "benchmarks"):
 import numpy as np  # noqa: E402
 
 from baseline import time_interleaved  # noqa: E402
-from busopt import band_edges, batch, speed_limit  # noqa: E402
+from busopt import band_edges, batch, exponential, speed_limit  # noqa: E402
 from busopt.bus import Bus  # noqa: E402
 from busopt.comfort import ComfortCriterion  # noqa: E402
 from busopt.road import CosineSection, Hump, Route  # noqa: E402
@@ -64,9 +69,19 @@ CASES = {
 
 
 def _call(bus, route, limit):
-    batch.forget_batches()  # a fresh scan every call
+    batch.forget_batches()  # a fresh search every call
+    exponential.road_inputs.cache_clear()
     return speed_limit.speed_limits(bus, (route,), SpeedLimitSettings(), tail=TAIL,
                                     criterion=ComfortCriterion("peak", limit))
+
+
+def _cvodes(bus, route, limit):
+    """``_call`` through the engine's CVODES batches."""
+    speed_limit.EXACT = False
+    try:
+        return _call(bus, route, limit)
+    finally:
+        speed_limit.EXACT = True
 
 
 def _regula_falsi(bus, route, limit):
@@ -79,22 +94,32 @@ def _regula_falsi(bus, route, limit):
         band_edges._first_root = interpolated
 
 
-def breakdown(bus, route, limit) -> list:
-    """``[(crossings, reltol, ms)]`` of every batch evaluation of one call, in order."""
-    log, evaluate = [], batch.Crossing._evaluate
+METHODS = {"current": _call, "cvodes": _cvodes, "regula falsi": _regula_falsi}
 
-    def timed(self, buses, speeds, index, stacked):
+
+def breakdown(bus, route, limit, method=_call) -> list:
+    """``[(crossings, samples, ms)]`` of every evaluation of the criterion's crossings in one call."""
+    log, accelerations = [], speed_limit._accelerations
+
+    def timed(crossing, bus_vector, speeds):
         t0 = time.perf_counter()
-        out = evaluate(self, buses, speeds, index, stacked)
-        log.append((int(speeds.size), self.options.reltol, 1e3 * (time.perf_counter() - t0)))
+        out = accelerations(crossing, bus_vector, speeds)
+        log.append((int(np.size(speeds)), crossing.n_samples, 1e3 * (time.perf_counter() - t0)))
         return out
 
-    batch.Crossing._evaluate = timed
+    speed_limit._accelerations = timed
     try:
-        _call(bus, route, limit)
+        method(bus, route, limit)
     finally:
-        batch.Crossing._evaluate = evaluate
+        speed_limit._accelerations = accelerations
     return log
+
+
+def _cpu_ms(method, bus, route, limit, repeats: int) -> float:
+    cpu0 = time.process_time()
+    for _ in range(repeats):
+        method(bus, route, limit)
+    return 1e3 * (time.process_time() - cpu0) / repeats
 
 
 def _criterion(bus, route, v: float) -> float:
@@ -116,23 +141,22 @@ def brute_edge(bus, route, limit, guess: float, width: float = 0.05) -> float:
 
 def case(name: str, repeats: int) -> dict:
     bus, route, limit = CASES[name]
-    found = {"current": _call(bus, route, limit), "regula falsi": _regula_falsi(bus, route, limit)}  # builds
-    calls = {"current": lambda: _call(bus, route, limit), "regula falsi": lambda: _regula_falsi(bus, route, limit)}
-    times = time_interleaved(calls, repeats, 0.0, min(repeats, 3))
-    cpu0 = time.process_time()
-    for _ in range(repeats):
-        _call(bus, route, limit)
-    out = {"cpu_ms_current": 1e3 * (time.process_time() - cpu0) / repeats, "tolerance": SpeedLimitSettings().tolerance,
-           "threshold": limit}
+    found = {method: fn(bus, route, limit) for method, fn in METHODS.items()}  # builds
+    times = time_interleaved({m: (lambda fn=fn: fn(bus, route, limit)) for m, fn in METHODS.items()},
+                             repeats, 0.0, min(repeats, 3))
+    out = {"tolerance": SpeedLimitSettings().tolerance, "threshold": limit}
     edge = brute_edge(bus, route, limit, found["current"].roads[0].recommended_limit)
     out["brute_force_edge"] = edge
     for method, result in found.items():
         road = result.roads[0]
         out[method] = {"median_ms": 1e3 * float(np.median(times[method])), "min_ms": 1e3 * min(times[method]),
+                       "cpu_ms": _cpu_ms(METHODS[method], bus, route, limit, repeats),
                        "repeats": len(times[method]), "limit": road.recommended_limit, "crossings": road.evaluations,
                        "below_brute_force_by": edge - road.recommended_limit,
                        "criterion_at_limit": _criterion(bus, route, road.recommended_limit)}
-    out["steps"] = [{"crossings": n, "reltol": r, "ms": ms} for n, r, ms in breakdown(bus, route, limit)]
+    out["steps"] = [{"crossings": n, "samples": k, "ms": ms} for n, k, ms in breakdown(bus, route, limit)]
+    out["cvodes_steps"] = [{"crossings": n, "samples": k, "ms": ms} for n, k, ms in breakdown(bus, route, limit, _cvodes)]
+    out["speedup_over_cvodes"] = out["cvodes"]["median_ms"] / out["current"]["median_ms"]
     out["speedup"] = out["regula falsi"]["median_ms"] / out["current"]["median_ms"]
     return out
 
@@ -152,12 +176,15 @@ def main(argv=None) -> dict:
     print(f"load average {result['load_average'][0]:.1f}")
     for name, c in result["cases"].items():
         print(f"{name}: brute-force edge {c['brute_force_edge']:.4f} m/s")
-        for method in ("current", "regula falsi"):
+        for method in METHODS:
             m = c[method]
-            print(f"  {method:12s} {m['median_ms']:6.1f} ms (min {m['min_ms']:.1f}), limit {m['limit']:.4f} m/s "
-                  f"({m['below_brute_force_by']:+.4f} below the edge), {m['crossings']} crossings")
-        print("  one call: " + ", ".join(f"{s['crossings']} x {s['reltol']:g}: {s['ms']:.1f} ms" for s in c["steps"]))
-        print(f"  current is {c['speedup']:.2f}x the regula falsi; CPU {c['cpu_ms_current']:.1f} ms a call")
+            print(f"  {method:12s} {m['median_ms']:6.1f} ms (min {m['min_ms']:.1f}, CPU {m['cpu_ms']:.1f}) against "
+                  f"{GOAL_MS:g} ms, limit {m['limit']:.4f} m/s ({m['below_brute_force_by']:+.4f} below the edge), "
+                  f"{m['crossings']} crossings")
+        for label, key in (("one call", "steps"), ("cvodes", "cvodes_steps")):
+            print(f"  {label}: " + ", ".join(f"{s['crossings']} x {s['samples']} samples: {s['ms']:.1f} ms"
+                                             for s in c[key]))
+        print(f"  current is {c['speedup_over_cvodes']:.2f}x cvodes, {c['speedup']:.2f}x the regula falsi")
     print("goal:", result["goal"], "->", "met" if result["pass"] else "not met")
     return result
 

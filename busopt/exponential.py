@@ -93,6 +93,59 @@ def _new_road_at(front, rear, n: int) -> ca.Function:
     return ca.Function("road_at", [tau, r], [ca.densify(road.map(n)(tau, ca.repmat(r, 1, n)))])
 
 
+_UNARY = {"NEG": np.negative, "SQ": np.square, "SQRT": np.sqrt, "COS": np.cos, "SIN": np.sin, "TAN": np.tan,
+          "EXP": np.exp, "LOG": np.log, "FABS": np.abs, "ACOS": np.arccos, "ASIN": np.arcsin, "ATAN": np.arctan,
+          "TANH": np.tanh, "SINH": np.sinh, "COSH": np.cosh, "SIGN": np.sign, "FLOOR": np.floor, "CEIL": np.ceil,
+          "TWICE": lambda x: 2.0 * x, "INV": np.reciprocal, "ASSIGN": lambda x: x, "NOT": np.logical_not}
+_BINARY = {"ADD": np.add, "SUB": np.subtract, "MUL": np.multiply, "DIV": np.divide, "POW": np.power,
+           "CONSTPOW": np.power, "ATAN2": np.arctan2, "FMIN": np.fmin, "FMAX": np.fmax, "HYPOT": np.hypot,
+           "COPYSIGN": np.copysign, "LT": np.less, "LE": np.less_equal, "EQ": np.equal, "NE": np.not_equal,
+           "AND": np.logical_and, "OR": np.logical_or, "IF_ELSE_ZERO": lambda c, x: np.where(c != 0, x, 0.0)}
+_OPS = {getattr(ca, f"OP_{name}"): (1, f) for name, f in _UNARY.items() if hasattr(ca, f"OP_{name}")}
+_OPS.update({getattr(ca, f"OP_{name}"): (2, f) for name, f in _BINARY.items() if hasattr(ca, f"OP_{name}")})
+
+
+@functools.lru_cache(maxsize=64)
+def _program(front, rear):
+    """The road function's SX algorithm as ``(kind, ...)`` steps for :func:`_numpy_road`, or None
+    when it holds an operation not in :data:`_OPS`."""
+    fn, steps = road_function(front, rear), []
+    if not fn.is_a("SXFunction"):
+        return None
+    for k in range(fn.n_instructions()):
+        op, inputs, outputs = fn.instruction_id(k), fn.instruction_input(k), fn.instruction_output(k)
+        if op == ca.OP_INPUT:
+            steps.append(("input", outputs[0], inputs[0], inputs[1]))
+        elif op == ca.OP_OUTPUT:  # non-zero outputs[1] of the (sparse) column
+            steps.append(("output", inputs[0], fn.sparsity_out(0).row()[outputs[1]]))
+        elif op == ca.OP_CONST:
+            steps.append(("const", outputs[0], fn.instruction_constant(k)))
+        elif op in _OPS:
+            steps.append(("op", outputs[0], _OPS[op][1], inputs[: _OPS[op][0]]))
+        else:
+            return None
+    return steps, fn.size1_out(0)
+
+
+def _numpy_road(program, taus: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """The road function at every ``taus`` (N,) for one road vector ``r``, (N, N_INPUT): its SX
+    algorithm run once on numpy arrays (a numpy operation per instruction, not a CasADi virtual
+    machine pass per point: ~10x faster for the ~70 instructions of a cosine phase)."""
+    steps, n_out = program
+    work, out = {}, np.zeros((n_out, taus.size))  # structural zeros stay 0
+    arguments = (taus, r)
+    for step in steps:
+        if step[0] == "input":
+            work[step[1]] = arguments[step[2]] if step[2] == 0 else float(arguments[1][step[3]])
+        elif step[0] == "const":
+            work[step[1]] = step[2]
+        elif step[0] == "op":
+            work[step[1]] = step[2](*(work[i] for i in step[3]))
+        else:
+            out[step[2]] = work[step[1]]
+    return out.T
+
+
 @functools.lru_cache(maxsize=64)
 def road_inputs(front, rear, n: int, sub: int, r: tuple) -> tuple[np.ndarray, np.ndarray]:
     """The road input ``u`` of a phase (its road vector ``r``, wheelbase last) at its ``n``
@@ -106,8 +159,14 @@ def road_inputs(front, rear, n: int, sub: int, r: tuple) -> tuple[np.ndarray, np
             u0 = np.asarray(_road_at(front, rear, 1)(0.0, np.array(r))).ravel()
         return np.broadcast_to(u0, (n, N_INPUT)), np.broadcast_to(u0, (steps, s.size, N_INPUT))
     taus = np.concatenate([np.linspace(0.0, 1.0, n), ((np.arange(steps)[:, None] + s[None, :]) / steps).ravel()])
-    with _CALL_LOCK:
-        u = np.asarray(_road_at(front, rear, taus.size)(taus[None, :], np.array(r))).T
+    with BUILD_LOCK:
+        program = _program(front, rear)
+    if program is not None:
+        with np.errstate(all="ignore"):
+            u = _numpy_road(program, taus, np.array(r))
+    else:
+        with _CALL_LOCK:
+            u = np.asarray(_road_at(front, rear, taus.size)(taus[None, :], np.array(r))).T
     u.setflags(write=False)
     return u[:n], u[n:].reshape(steps, s.size, N_INPUT)
 

@@ -101,6 +101,18 @@ def test_a_batch_matches_cvodes_member_by_member():
     assert np.all(np.isnan(got[crossing.rows["z_front"]]))  # rows not asked for
 
 
+@pytest.mark.parametrize("road", ["hump", "table", "bump", "parabolic", "route"])
+def test_the_road_input_on_numpy_is_casadis(road):
+    crossing = _crossing(Route(tuple(ROADS[road][0])), DAMPED, SolverOptions())
+    taus, i = np.linspace(0.0, 1.0, 301), 0
+    for front, rear, _ in crossing.structure:
+        k = 4 + front.n_params + rear.n_params
+        r = np.append(crossing.road[i : i + k], DAMPED.wheelbase)
+        i += k
+        want = np.asarray(exponential._road_at(front, rear, taus.size)(taus[None, :], r)).T
+        np.testing.assert_array_equal(exponential._numpy_road(exponential._program(front, rear), taus, r), want)
+
+
 def test_only_affine_models_on_closed_form_roads_take_the_exact_path():
     profile = Route.single(Profile(np.array([0.0, 1.0, 2.0, 3.0]), np.array([0.0, 0.02, -0.01, 0.0])))
     assert not exponential.exact_path(_crossing(profile, PAPER_BUS, SCAN))
