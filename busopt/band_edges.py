@@ -25,8 +25,13 @@ def _polynomial_roots(points, a: float, b: float) -> np.ndarray:
     v = np.array([p[0] for p in points])
     f = np.array([p[1] for p in points])
     centre, scale = 0.5 * (a + b), max(np.ptp(v), 1e-300)
+    x = (v - centre) / scale
     with np.errstate(all="ignore"):
-        roots = centre + scale * np.roots(np.polyfit((v - centre) / scale, f, v.size - 1))
+        try:  # the interpolating polynomial (as many points as coefficients): a Vandermonde solve
+            coefficients = np.linalg.solve(np.vander(x), f)
+        except np.linalg.LinAlgError:
+            return np.empty(0)
+        roots = centre + scale * np.roots(coefficients)
     real = roots[np.isfinite(roots) & (np.abs(roots.imag) <= 1e-9 * scale)].real
     return real[(real >= a) & (real <= b)]
 

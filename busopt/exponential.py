@@ -237,6 +237,23 @@ def _modes(J: np.ndarray):
     return lam, V, Vinv, np.ones(lam.shape)
 
 
+def _member_modes(J1: np.ndarray, buses: np.ndarray, speeds: np.ndarray):
+    """:func:`_modes` of every member's ``J1`` from one eigen-decomposition per distinct bus: the
+    speed enters a model's equations only through the road input's rates
+    (:func:`busopt.stack.affine_matrices`), so ``v J1`` is the same at every speed and the modes
+    are ``lam_bus / v`` with the bus's eigenvectors (checked; else one decomposition per member)."""
+    _, first, which = np.unique(buses, axis=1, return_index=True, return_inverse=True)
+    which = np.ravel(which)
+    base = J1[first] * speeds[first, None, None]
+    if not np.allclose(J1 * speeds[:, None, None], base[which], rtol=1e-12, atol=0.0):
+        return _modes(J1)
+    modes = _modes(base)
+    if modes is None:
+        return None
+    lam, V, Vinv, weight = modes
+    return lam[which] / speeds[:, None], V[which], Vinv[which], weight[which]
+
+
 def _forcing(modes, G: np.ndarray, u_nodes: np.ndarray, d: float) -> np.ndarray:
     """The road's contribution to every step in modal coordinates, ``c_k = V^-1 int_0^1
     e^{J d (1-s)} G u(tau_k + s d) d ds`` (members, modes, steps), from ``u`` at the Gauss nodes
@@ -244,11 +261,16 @@ def _forcing(modes, G: np.ndarray, u_nodes: np.ndarray, d: float) -> np.ndarray:
     lam, V, Vinv, weight = modes
     s, w = _gauss()
     e = (w * d)[None, :, None] * np.exp(lam[:, None, :] * (d * (1.0 - s))[None, :, None])  # (m, q, modes)
-    # The weighted e^{J d (1 - s_q)} G (real), then one real product with every interval's nodes.
-    Psi = (((V * weight[:, None, :])[:, None] * e[:, :, None, :]) @ (Vinv @ G)[:, None]).real  # (m, q, nx, N_INPUT)
+    # The weighted e^{J d (1 - s_q)} G (real; a sum over the few modes, not a product per node),
+    # then one real product with every interval's nodes.
+    VW = (V * weight[:, None, :])[:, :, :, None] * (Vinv @ G)[:, None, :, :]  # (m, nx, modes, N_INPUT)
+    Psi = np.einsum("mikj,mqk->mqij", VW, e).real  # (m, q, nx, N_INPUT)
     m, q, nx, ni = Psi.shape
     # One product per member, (nx, q N_INPUT) x (q N_INPUT, steps): small enough that OpenBLAS
     # does not start its threads (one product for the whole batch did, and spent 3x the CPU).
+    if u_nodes.strides[0] == 0:  # a flat phase (road_inputs broadcasts its constant input): one step's
+        b = Psi.sum(axis=1) @ u_nodes[0, 0]  # (m, nx), the same for every step
+        return np.broadcast_to((Vinv @ b[..., None]), (m, Vinv.shape[1], u_nodes.shape[0]))
     b = Psi.transpose(0, 2, 1, 3).reshape(m, nx, q * ni) @ u_nodes.reshape(-1, q * ni).T  # (m, nx, steps)
     return Vinv @ b
 
@@ -294,7 +316,7 @@ def evaluate(crossing, buses, speeds, rows):
     index = tuple(sorted(crossing.rows[r] for r in rows))
     L = float(wheelbase(unpack(get_model(crossing.model), buses[:, 0])))
     J1, G1, C, D = _member_matrices(crossing.model, index, buses, speeds, 1.0)  # J and G scale with ell
-    modes = _modes(J1)
+    modes = _member_modes(J1, buses, speeds)
     if modes is None:
         return None
     lam1, V, Vinv, weight = modes
@@ -309,7 +331,7 @@ def evaluate(crossing, buses, speeds, rows):
         u, u_nodes = road_inputs(front, rear, n, sub, tuple(r))
         d = 1.0 / ((n - 1) * sub)
         c = _forcing((ell * lam1, V, Vinv, weight), ell * G1, u_nodes, d)
-        Z = _recurrence(np.exp(ell * lam1 * d), c, z)[..., ::sub]  # (members, nx, samples)
+        Z = _recurrence(np.exp(ell * lam1 * d), c, z)[..., ::sub]  # (members, modes, samples)
         z = Z[..., -1]
         out[list(index), :, first : first + n] = ((CV @ Z).real + D @ u.T).transpose(1, 0, 2)
         first += n
