@@ -136,9 +136,8 @@ def _between_samples(tt: np.ndarray, ff: np.ndarray, dd: np.ndarray, joins: list
     candidate = bound > np.asarray(sampled)[..., None]
     candidate[..., joins] = False
     where = np.nonzero(candidate)
-    best = np.zeros(ff.shape[:-1])
     if not where[0].size:
-        return best
+        return np.zeros(ff.shape[:-1])
     f0, f1 = ff[..., :-1][where], ff[..., 1:][where]
     a, b, c = hermite_coefficients(f0, f1, m0[where], m1[where])
     peak = np.zeros(f0.shape)
@@ -150,10 +149,9 @@ def _between_samples(tt: np.ndarray, ff: np.ndarray, dd: np.ndarray, joins: list
             s = np.where(quad, s, -c / (2 * b))
             ok = np.isfinite(s) & (s > 0) & (s < 1)
             peak = np.maximum(peak, np.abs(np.where(ok, hermite_cubic(a, b, c, f0, s), 0.0)))
-    if best.ndim == 0:
-        return np.max(peak)
-    np.maximum.at(best, where[:-1], peak)
-    return best
+    full = np.zeros(candidate.shape)  # back in place: one max per series (no unbuffered ufunc.at)
+    full[where] = peak
+    return np.max(full, axis=-1)
 
 
 def hermite_max(t: np.ndarray, f: np.ndarray, df: np.ndarray, runs: list[slice]):
