@@ -242,8 +242,11 @@ def _member_modes(J1: np.ndarray, buses: np.ndarray, speeds: np.ndarray):
     speed enters a model's equations only through the road input's rates
     (:func:`busopt.stack.affine_matrices`), so ``v J1`` is the same at every speed and the modes
     are ``lam_bus / v`` with the bus's eigenvectors (checked; else one decomposition per member)."""
-    _, first, which = np.unique(buses, axis=1, return_index=True, return_inverse=True)
-    which = np.ravel(which)
+    if np.all(buses == buses[:, :1]):  # one bus at many speeds (a speed scan): no sort
+        first, which = np.zeros(1, int), np.zeros(speeds.size, int)
+    else:
+        _, first, which = np.unique(buses, axis=1, return_index=True, return_inverse=True)
+        which = np.ravel(which)
     base = J1[first] * speeds[first, None, None]
     if not np.allclose(J1 * speeds[:, None, None], base[which], rtol=1e-12, atol=0.0):
         return _modes(J1)
