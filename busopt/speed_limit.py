@@ -25,7 +25,10 @@ Method
 A band or a gap narrower than the scan step can be missed by the scan; the step is reported with
 the result (default 0.25 m/s).
 
-The batches of crossings (:class:`busopt.batch.Crossing`, threads, scan tolerances) are the engine's.
+The batches of crossings (:class:`busopt.batch.Crossing`, threads, scan tolerances) are the engine's;
+for the peak criterion of an affine model (``halfcar``, ``paper``) on closed-form roads they are
+solved by exact discretisation instead (:mod:`busopt.exponential`, :data:`EXACT`): within 1e-11
+of the exact oracle where CVODES at the scan's tolerance is 3 % off at 1 m/s, and 4x faster.
 """
 
 from __future__ import annotations
