@@ -8,16 +8,21 @@ uniform output grid of step ``d`` the variation-of-constants formula is exact:
     X_{k+1} = e^{J d} X_k + int_0^1 e^{J d (1 - s)} G u(tau_k + s d) d ds,
 
 and its integrand is smooth inside a phase (the phases split the road where it is not), so a
-Gauss-Legendre rule of :data:`GAUSS_NODES` nodes evaluates it to rounding error (measured in
-``tests/test_exponential.py``). The outputs are ``Y = C X + D u`` at the samples, as the stacked
-crossing's. The recurrence runs in blocks of :data:`BLOCK` samples (powers of ``e^{J d}``), so the
-Python loop has a few dozen iterations per phase whatever the batch.
+Gauss-Legendre rule of :data:`GAUSS_NODES` nodes per quadrature interval (a sample interval split
+past :data:`MAX_ANGLE`) evaluates it to rounding error (within 1e-11 of the exact oracle:
+``tests/test_exponential.py``). In the modes of ``J`` (one eigen-decomposition per bus, ``J = V
+diag(lam) V^-1``, a conjugate pair once) the recurrence is scalar, ``z_{k+1} = e^{lam d} z_k +
+c_k``, run in blocks of up to :data:`BLOCK` samples, so the Python loop has a few iterations per
+phase whatever the batch. The outputs are ``Y = C X + D u`` at the samples, as the stacked
+crossing's. The road input is the phase's road function (:func:`busopt.stack.road_function`), its
+SX algorithm run on numpy arrays.
 
 Why: a crossing of CVODES costs ~5-10 µs per step and the slowest member of a speed scan
-(1 m/s: ~1000-1800 Adams steps over a 50 m crossing) sets the scan's time; here a member costs
-some 4x4 matrix products per sample. Only affine models on roads without measured profiles (a
-profile's spline has a kink in its second derivative at every knot, inside a phase) take this
-path (:func:`exact_path`); everything else integrates with CVODES.
+(1 m/s: ~1000-1800 Adams steps over a 50 m crossing) sets the scan's time; here a member costs a
+few complex operations per mode and sample. Only affine models on roads of closed-form shapes
+(:data:`SMOOTH_SHAPES`) take this path (:func:`exact_path`); measured profiles (a kink in the
+spline's second derivative at every knot, inside a phase), ISO 8608 roads, footprint averages and
+nonsmooth models integrate with CVODES.
 """
 
 from __future__ import annotations
