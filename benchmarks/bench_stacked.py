@@ -19,8 +19,10 @@ Cases, every one timed in this one process (median of interleaved repeats, ``bas
     stacked time at LSODA's error is interpolated log-log between the stacked points (the ratio
     at equal peak error). Goal: >= 30x LSODA per crossing at equal peak error (aim 100x).
 ``speed_limit``
-    ``speed_limits()`` on the paper's case (peak |a| <= 0.5 m/s^2, 1-20 m/s), warm, stacked and
-    not (``Crossing.evaluate`` patched to ``stacked=False``). Goal: <= 20 ms.
+    ``speed_limits()`` on the paper's case (peak |a| <= 0.5 m/s^2, 1-20 m/s) through CVODES
+    (``speed_limit.EXACT`` off: by default this case takes the exact discretisation, timed by
+    ``benchmarks/bench_speed_limit.py``), warm, stacked and not (``Crossing.evaluate`` patched to
+    ``stacked=False``).
 ``design_scan``
     The optimiser's design scan (``Run.scan``: 13 x 13 designs, 4 scenarios each, reltol 1e-6),
     warm, stacked and not.
@@ -53,7 +55,7 @@ import numpy as np  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
 from baseline import hermite_peak as baseline_peak, time_interleaved  # noqa: E402
-from busopt import batch  # noqa: E402
+from busopt import batch, speed_limit  # noqa: E402
 from busopt.bus import Bus  # noqa: E402
 from busopt.crossing import OUTPUT_ROW  # noqa: E402
 from busopt.models import get_model  # noqa: E402
@@ -73,7 +75,7 @@ BUS = Bus.yutong_zk6105()
 ROUTE = Route.single(CosineSection(H, S, PERIODS), "paper section")
 ROWS = ("ddz_front", "ddz_rear", "jerk_front", "jerk_rear")
 TOLERANCES = (1e-6, 1e-8, 1e-10)
-GOAL = "stacked >= 30x LSODA per crossing at equal peak error (aim 100x); speed limit <= 20 ms"
+GOAL = "stacked >= 30x LSODA per crossing at equal peak error (aim 100x); the speed limit: bench_speed_limit.py"
 
 
 def _crossing(reltol: float) -> batch.Crossing:
@@ -190,7 +192,11 @@ def speed_limit_case(repeats: int) -> dict:
     def call():
         return speed_limits(BUS, (ROUTE,), settings, tail=TAIL, seats=(0.0, 4.5, 9.0))
 
-    out = _time_both(call, repeats)
+    speed_limit.EXACT = False  # the stacked CVODES path, not busopt.exponential's
+    try:
+        out = _time_both(call, repeats)
+    finally:
+        speed_limit.EXACT = True
     out["limit"] = call().roads[0].recommended_limit
     return out
 
@@ -235,7 +241,7 @@ def main(argv=None) -> dict:
               "batch": batch_case(n, n_lsoda, repeats), "speed_limit": speed_limit_case(repeats if args.quick else 20),
               "design_scan": design_scan_case(repeats), "sensitivities": sensitivity_case(repeats)}
     ratio = min(r["lsoda_over_stacked"] for r in result["batch"]["at_equal_error"])
-    result["pass"] = bool(ratio >= 30 and result["speed_limit"]["stacked"]["median_ms"] <= 20)
+    result["pass"] = bool(ratio >= 30)
     if args.json:
         print(json.dumps(result, indent=2))
     else:

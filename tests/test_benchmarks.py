@@ -133,7 +133,8 @@ def bench_stacked():
 
 
 def test_bench_stacked_times_every_method_and_case(bench_stacked):
-    assert bench_stacked["goal"] == "stacked >= 30x LSODA per crossing at equal peak error (aim 100x); speed limit <= 20 ms"
+    assert bench_stacked["goal"] == ("stacked >= 30x LSODA per crossing at equal peak error (aim 100x); "
+                                     "the speed limit: bench_speed_limit.py")
     points = bench_stacked["batch"]["points"]
     assert list(points) == ["stacked", "one at a time", "LSODA"]
     for method, series in points.items():
