@@ -34,7 +34,7 @@ from .comfort import running_rms
 from .filtering import GAUSS_NODES, filter_samples
 from .finer_grids import FILTERED_METRICS, filter_groups, grouped_comfort
 from .phases import crossing_inputs, exposure_phases, plan_phases
-from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, stacked_batch, step_key
+from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, stack_small, stacked_batch, step_key
 
 __all__ = [
     "THREADS",
@@ -326,7 +326,8 @@ class Crossing:
         n = speeds.size
         out = np.full((len(self.rows), n, self.n_samples), np.nan)
         lengths = buses[self._wheelbase_rows].sum(axis=0)
-        if stacked and n >= MIN_STACKED and np.all(lengths == lengths[0]):  # one rear-wheel offset per stack
+        few = n >= MIN_STACKED or (n >= 2 and stack_small(self.model))
+        if stacked and few and np.all(lengths == lengths[0]):  # one rear-wheel offset per stack
             self._evaluate_stacked(buses, speeds, index, out)
             return out
         chunk = chunk_size(n)

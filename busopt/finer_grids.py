@@ -36,13 +36,37 @@ def _road_copy(cls, route, wheelbase: float, tail: float, model: str, options, n
     return cls(route, wheelbase, tail, model, options, name, contact_length)
 
 
+#: Fewest crossings of a group on its own grid: a smaller group joins its finer neighbour, or
+#: brings its coarser neighbour onto its own grid (a finer grid is never less accurate), so that
+#: each group stacks (:func:`busopt.stack.stack_small`: one crossing alone runs unstacked, 2-4x the
+#: cost of a member of a stack of two, measured on the city bus at 1 m/s).
+MIN_GROUP = 8
+
+
+def _merged(halvings: np.ndarray) -> np.ndarray:
+    """``halvings`` with every group of fewer than :data:`MIN_GROUP` crossings merged into a
+    neighbour with more halvings (its own count raised to the neighbour's, or the neighbour's to
+    its own)."""
+    halvings = halvings.copy()
+    while True:
+        levels, counts = np.unique(halvings, return_counts=True)
+        small = np.flatnonzero(counts < MIN_GROUP)
+        if levels.size < 2 or not small.size:
+            return halvings
+        k = small[0]
+        if k + 1 < levels.size:  # onto the finer neighbour's grid
+            halvings[halvings == levels[k]] = levels[k + 1]
+        else:  # the finest group is small: its coarser neighbour onto its grid
+            halvings[halvings == levels[k - 1]] = levels[k]
+
+
 def filter_groups(crossing, speeds: np.ndarray, build_lock):
     """``[(crossing, columns)]``: each of ``speeds`` [m/s] on ``crossing`` or on a copy of its road
     whose sample spacing is ``crossing``'s halved until the interval ``spacing / v`` is at most
     :data:`FILTER_DT`; None when every speed keeps ``crossing``'s grid. Copies are built under
     ``build_lock``."""
     spacing = crossing.options.sample_spacing
-    halvings = np.maximum(0, np.ceil(np.log2(spacing / (speeds * FILTER_DT)) - 1e-9)).astype(int)
+    halvings = _merged(np.maximum(0, np.ceil(np.log2(spacing / (speeds * FILTER_DT)) - 1e-9)).astype(int))
     if not halvings.any():
         return None
     groups = []

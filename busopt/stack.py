@@ -50,6 +50,7 @@ from . import interrupt
 from .crossing import model_output_row, phase_equations
 from .models import get_model
 from .models.common import RoadInput, output_rows, rate_name, unpack, wheelbase
+from .flat_tail import flat_tail_start, propagate, tail_matrices
 from .peaks import hermite_max
 
 __all__ = [
@@ -233,7 +234,7 @@ def _affine_phase(model_name: str, front, rear, n_samples: int, key: tuple, size
 
 
 def _affine_chain(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple, in_contact: bool):
-    """The affine phases chained on symbols: ``(bus, v, road, [Y per phase])``."""
+    """The affine phases chained on symbols: ``(bus, v, road, [Y per phase], final state)``."""
     model = get_model(model_name)
     fn, J_sparsity, _ = affine_matrices(model_name, rows, in_contact)
     bus = ca.MX.sym("bus", len(model.parameters), size)
@@ -250,7 +251,7 @@ def _affine_chain(model_name: str, structure: tuple, key: tuple, size: int, rows
         state, Y = phase(state, ca.vec(J), Gt.T, ca.vec(C), Dt.T, ca.vertcat(road[i : i + k], L))
         blocks.append(Y)
         i += k
-    return bus, speed, road, blocks
+    return bus, speed, road, blocks, state
 
 
 @functools.lru_cache(maxsize=None)
@@ -287,14 +288,15 @@ def _stacked_phase(model_name: str, front, rear, n_samples: int, key: tuple, siz
     return ca.Function("stacked_phase", [X0, Pm, rm], [ca.reshape(Xg[:, -1], nx, size), Y])
 
 
-def _chain(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple):
-    """The phases of any model chained on symbols: ``(bus, v, road, [Y per phase])``, each ``Y``
-    in the affine layout (row ``k n_rows + i``, one column per sample)."""
+def _chain(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple, initial=None):
+    """The phases of any model chained on symbols: ``(bus, v, road, [Y per phase], final state)``,
+    each ``Y`` in the affine layout (row ``k n_rows + i``, one column per sample), from rest or
+    from the symbol ``initial`` (n_states x size)."""
     model = get_model(model_name)
     bus = ca.MX.sym("bus", len(model.parameters), size)
     speed = ca.MX.sym("v", 1, size)
     road = ca.MX.sym("road", sum(4 + f.n_params + r.n_params for f, r, _ in structure))
-    state = ca.MX.zeros(len(model.states), size)
+    state = ca.MX.zeros(len(model.states), size) if initial is None else initial
     blocks, i = [], 0
     for front, rear, n in structure:
         fn = _stacked_phase(model_name, front, rear, n, key, size)
@@ -302,7 +304,7 @@ def _chain(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple
         state, Y = fn(state, ca.vertcat(bus, speed), road[i : i + k])
         blocks.append(ca.reshape(Y[list(rows), :], len(rows) * size, n))
         i += k
-    return bus, speed, road, blocks
+    return bus, speed, road, blocks, ca.vec(state)
 
 
 @functools.lru_cache(maxsize=None)
@@ -326,13 +328,37 @@ def stacked_crossing_function(model_name: str, structure: tuple, key: tuple, siz
     respect to ``cg_to_front_axle``/``cg_to_rear_axle`` are not per member.
     """
     if affine_matrices(model_name, rows, in_contact) is not None:
-        bus, speed, road, blocks = _affine_chain(model_name, structure, key, size, rows, in_contact)
+        bus, speed, road, blocks, _ = _affine_chain(model_name, structure, key, size, rows, in_contact)
     elif in_contact:
         raise ValueError(f"model {model_name!r} has no affine in-contact equations")
     else:
-        bus, speed, road, blocks = _chain(model_name, structure, key, size, rows)
+        bus, speed, road, blocks, _ = _chain(model_name, structure, key, size, rows)
     Y = ca.densify(ca.horzcat(*blocks))
     return ca.Function("stacked_crossing", [bus, speed, road], [Y], ["bus", "v", "road"], ["y"])
+
+
+@functools.lru_cache(maxsize=None)
+def stacked_head_function(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple,
+                          in_contact: bool) -> ca.Function:
+    """:func:`stacked_crossing_function` with the state at the end: ``(bus, v, road) -> (Y,
+    X_end)``, ``X_end`` (n_states size) member after member; the head of a crossing whose flat tail
+    :mod:`busopt.flat_tail` solves in closed form (``in_contact``: the affine in-contact
+    equations, else the model's own)."""
+    chain = _affine_chain if in_contact else (lambda *args: _chain(*args[:-1]))
+    bus, speed, road, blocks, state = chain(model_name, structure, key, size, rows, in_contact)
+    Y = ca.densify(ca.horzcat(*blocks))
+    return ca.Function("stacked_head", [bus, speed, road], [Y, ca.densify(state)], ["bus", "v", "road"], ["y", "x"])
+
+
+@functools.lru_cache(maxsize=None)
+def stacked_tail_function(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple) -> ca.Function:
+    """:func:`stacked_crossing_function` through the model's own equations from given states:
+    ``(bus, v, road, X0) -> Y``, ``X0`` (n_states x size); the flat tail of a crossing whose
+    head ran before (:meth:`ContactStackedBatch._clipped`)."""
+    X0 = ca.MX.sym("X0", len(get_model(model_name).states), size)
+    bus, speed, road, blocks, _ = _chain(model_name, structure, key, size, rows, X0)
+    Y = ca.densify(ca.horzcat(*blocks))
+    return ca.Function("stacked_tail", [bus, speed, road, X0], [Y], ["bus", "v", "road", "x0"], ["y"])
 
 
 #: Stack sizes that get built: a batch is cut into stacks of one of these (the last stacks padded
@@ -357,17 +383,30 @@ class StackedBatch:
         self.size, self.n_stacks = size, n_stacks
         self.n_rows = function.size1_out(0) // size
         self.n_samples = function.size2_out(0)
-        self.inputs = [np.zeros(self.function.nnz_in(i)) for i in range(3)]
+        self.inputs = [np.zeros(self.function.nnz_in(i)) for i in range(self.function.n_in())]
         self.output = np.zeros(self.function.nnz_out(0))
         self.buffer, self._eval = self.function.buffer()
         for i, array in enumerate(self.inputs):
             self.buffer.set_arg(i, memoryview(array))
         self.buffer.set_res(0, memoryview(self.output))
         self.lock = threading.Lock()
+        #: The second output (:func:`stacked_head_function`'s final states), when there is one.
+        self.states = np.zeros(self.function.nnz_out(1)) if self.function.n_out() > 1 else None
+        if self.states is not None:
+            self.buffer.set_res(1, memoryview(self.states))
 
     def __call__(self, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray, members: np.ndarray) -> np.ndarray:
         """``Y[row, slot, sample]`` of the columns ``members`` (size n_stacks, stack after stack)."""
+        return self.evaluate(buses, speeds, road, members)[0]
+
+    def evaluate(self, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray, members: np.ndarray,
+                 initial: np.ndarray | None = None) -> tuple:
+        """``(Y, X_end)``: :meth:`__call__`'s ``Y`` and the final states ``X_end[slot, state]`` (None
+        without a second output); ``initial[column, state]``: the states to start from, for a
+        function that takes them (:func:`stacked_tail_function`)."""
         with self.lock:
+            if initial is not None:
+                self.inputs[3][:] = initial[members].ravel()
             self.inputs[0][:] = buses[:, members].ravel(order="F")
             self.inputs[1][:] = speeds[members]
             self.inputs[2][:] = np.tile(road, self.n_stacks)
@@ -377,7 +416,9 @@ class StackedBatch:
                 raise RuntimeError("the integrator failed (CVODES returned an error)")
             # Column-major (size n_rows, n_stacks n_samples): C-ordered (stack, sample, member, row).
             out = self.output.reshape(self.n_stacks, self.n_samples, self.size, self.n_rows)
-            return out.transpose(3, 0, 2, 1).reshape(self.n_rows, self.n_stacks * self.size, self.n_samples)
+            Y = out.transpose(3, 0, 2, 1).reshape(self.n_rows, self.n_stacks * self.size, self.n_samples)
+            states = None if self.states is None else self.states.reshape(self.n_stacks * self.size, -1).copy()
+            return Y, states
 
 
 #: Integrate the stacks of a nonsmooth model with affine in-contact equations (``halfcar4``) in
@@ -390,6 +431,9 @@ CONTACT_PATH = True
 #: member that lifts off crosses zero there; the margin covers the refinement's error (O(h^4):
 #: ~3e-4 of the wheel-hop amplitude at 11 samples per wheel-hop period, the scans' coarsest grid).
 LIFT_OFF_MARGIN = 0.01
+#: The in-contact stacks solve the crossing's flat tail in closed form (:mod:`busopt.flat_tail`);
+#: False: CVODES integrates it like every other phase (the benchmarks' baseline, same process).
+EXACT_TAIL = True
 
 
 def contact_rows(model_name: str) -> tuple:
@@ -426,15 +470,26 @@ class ContactStackedBatch:
         self._clipped_args = (model_name, structure, key, rows, threads)
         contact = contact_rows(model_name)
         wide = tuple(sorted(set(rows) | set(contact)))
-        fn = stacked_crossing_function(model_name, structure, key, size, wide, True)
+        #: The flat tail's first phase (:func:`busopt.flat_tail.flat_tail_start`) while :data:`EXACT_TAIL`.
+        self.head = flat_tail_start(structure) if EXACT_TAIL else len(structure)
+        if self.head < len(structure):
+            fn = stacked_head_function(model_name, structure[: self.head], key, size, wide, True)
+            self._split = sum(4 + f.n_params + r.n_params for f, r, _ in structure[: self.head])
+        else:
+            fn = stacked_crossing_function(model_name, structure, key, size, wide, True)
         self.affine = StackedBatch(fn, size, n_stacks, threads)
-        self.keep, self.demand = [wide.index(r) for r in rows], [wide.index(r) for r in contact]
-        self.size, self.n_stacks, self.n_rows, self.n_samples = size, n_stacks, len(rows), self.affine.n_samples
+        self.wide, self.keep, self.demand = wide, [wide.index(r) for r in rows], [wide.index(r) for r in contact]
+        self.size, self.n_stacks, self.n_rows = size, n_stacks, len(rows)
+        self.n_samples = sum(n for _, _, n in structure)
         self.build_lock, self.lifted = build_lock, 0
 
     def __call__(self, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray, members: np.ndarray) -> np.ndarray:
         """``Y[row, slot, sample]`` of the columns ``members``, as :meth:`StackedBatch.__call__`."""
-        Y = self.affine(buses, speeds, road, members)
+        if self.head == len(self.structure):
+            Y = self.affine(buses, speeds, road, members)
+        else:
+            Y, X = self.affine.evaluate(buses, speeds, road[: self._split], members)
+            Y = np.concatenate([Y, self._tail(buses[:, members], speeds[members], road, X)], axis=2)
         lifted = np.flatnonzero(self.lifts_off(Y, buses[:, members], speeds[members], road))
         out = Y[self.keep]
         self.lifted = np.unique(members[lifted]).size
@@ -442,12 +497,28 @@ class ContactStackedBatch:
             out[:, lifted] = self._clipped(buses, speeds, road, members[lifted])
         return out
 
-    def lifts_off(self, Y: np.ndarray, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray) -> np.ndarray:
-        """Per slot of ``Y`` (the in-contact rows): True where a contact demand, refined between
-        samples, falls below :data:`LIFT_OFF_MARGIN` of its static tyre load (``buses`` and
-        ``speeds`` the slots')."""
+    def _tail(self, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """``Y[wide row, k, tail sample]`` of the flat tail in contact, in closed form
+        (:func:`busopt.flat_tail.propagate`), from the states ``X[k, state]`` at its start."""
+        fn, J_sparsity, C_sparsity = affine_matrices(self._clipped_args[0], self.wide, True)
+        blocks, i = [], self._split
+        for front, rear, n in self.structure[self.head :]:
+            ell = np.full((1, speeds.size), road[i + 1] - road[i])
+            # called on K columns, the member's function is mapped over them
+            J, g, C, d = tail_matrices(fn(buses, speeds[None, :], ell), J_sparsity, C_sparsity)
+            states = propagate(J, g, X, n)  # (k, state, sample)
+            blocks.append((C @ states + d[:, :, None]).transpose(1, 0, 2))
+            X, i = states[:, :, -1], i + 4 + front.n_params + rear.n_params
+        return np.concatenate(blocks, axis=2)
+
+    def lifts_off(self, Y: np.ndarray, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray, first: int = 0):
+        """Per slot of ``Y`` (the in-contact rows of phases ``first`` on): True where a contact demand,
+        refined between samples, falls below :data:`LIFT_OFF_MARGIN` of its static tyre load
+        (``buses`` and ``speeds`` the slots')."""
         n = len(self.demand) // 2
         x, runs = phase_runs(self.structure, road)
+        skip = runs[first].start
+        x, runs = x[skip:], [slice(r.start - skip, r.stop - skip) for r in runs[first:]]
         t = x[None, :] / speeds[:, None]
         demand, rate = Y[self.demand[:n]], Y[self.demand[n:]]
         least = -hermite_max(t, -demand, -rate, runs)  # (axle, slot)
@@ -455,22 +526,57 @@ class ContactStackedBatch:
         return np.any(least < LIFT_OFF_MARGIN * static, axis=0)
 
     def _clipped(self, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray, columns: np.ndarray) -> np.ndarray:
-        """``Y[row, k, sample]`` of the columns ``columns`` through the model's own equations."""
-        model_name, structure, key, rows, threads = self._clipped_args
+        """``Y[row, k, sample]`` of the columns ``columns`` through the model's own equations; with a
+        flat tail, the head so and the tail in closed form for the members in contact all along it
+        (there the clipped equations are the in-contact ones), the rest whole."""
         unique, inverse = np.unique(columns, return_inverse=True)
-        size, n_stacks = plan(unique.size, threads)
-        slots = member_order(step_key(model_name, buses[:, unique], speeds[unique]), size, n_stacks, threads)
-        with self.build_lock:
-            batch = _clipped_batch(model_name, structure, key, size, rows, n_stacks, threads)
-        Y = batch(buses[:, unique], speeds[unique], road, slots)
-        own = np.empty((len(rows), unique.size, self.n_samples))
-        own[:, slots] = Y
+        B, V = buses[:, unique], speeds[unique]
+        if self.head == len(self.structure):
+            return self._clipped_run(B, V, road, self.structure, self.rows)[0][:, np.ravel(inverse)]
+        Y, X = self._clipped_run(B, V, road[: self._split], self.structure[: self.head], self.rows)
+        tail = self._tail(B, V, road, X)
+        again = np.flatnonzero(self.lifts_off(tail, B, V, road, self.head))
+        own = np.concatenate([Y, tail[self.keep]], axis=2)
+        if again.size:  # a wheel leaves the road on the tail: the tail clipped too, from the head's states
+            own[:, again, Y.shape[2] :] = self._clipped_run(B[:, again], V[again], road[self._split :],
+                                                           self.structure[self.head :], self.rows, X[again])[0]
         return own[:, np.ravel(inverse)]
+
+    def _clipped_run(self, buses, speeds, road, structure, rows, initial=None) -> tuple:
+        """``(Y[row, k, sample], X_end[k, state] or None)`` of every column through the model's own
+        equations on the phases ``structure`` (its part of ``road``): the head of the crossing
+        (with its final states), its tail from the states ``initial[k, state]``, or all of it."""
+        model_name, _, key, _, threads = self._clipped_args
+        size, n_stacks = plan(speeds.size, threads)
+        slots = member_order(step_key(model_name, buses, speeds), size, n_stacks, threads)
+        part = "whole" if structure == self.structure else "head" if initial is None else "tail"
+        with self.build_lock:
+            batch = _clipped_batch(model_name, structure, key, size, rows, n_stacks, threads, part)
+        Y, X = batch.evaluate(buses, speeds, road, slots, initial)
+        own = np.empty((len(rows), speeds.size, Y.shape[2]))
+        own[:, slots] = Y
+        if X is None:
+            return own, None
+        state = np.empty((speeds.size, X.shape[1]))
+        state[slots] = X
+        return own, state
 
 
 @functools.lru_cache(maxsize=32)
-def _clipped_batch(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple, n_stacks: int, threads: int):
-    return StackedBatch(stacked_crossing_function(model_name, structure, key, size, rows), size, n_stacks, threads)
+def _clipped_batch(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple, n_stacks: int, threads: int,
+                   part: str = "whole"):
+    """The clipped stacks of a crossing's ``part``: ``whole``, ``head`` (with the final states) or
+    ``tail`` (from given states)."""
+    fn = {"whole": stacked_crossing_function, "tail": stacked_tail_function,
+          "head": lambda *args: stacked_head_function(*args, False)}[part](model_name, structure, key, size, rows)
+    return StackedBatch(fn, size, n_stacks, threads)
+
+
+def stack_small(model_name: str) -> bool:
+    """True when a batch of any size is best stacked: a model with an affine in-contact path (while
+    :data:`CONTACT_PATH` and :data:`EXACT_TAIL`), whose one-crossing function integrates the clipped
+    equations, tail included."""
+    return CONTACT_PATH and EXACT_TAIL and bool(contact_rows(model_name))
 
 
 def stacked_batch(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple, n_stacks: int, threads: int,
@@ -479,12 +585,13 @@ def stacked_batch(model_name: str, structure: tuple, key: tuple, size: int, rows
     for a model with an affine in-contact path (while :data:`CONTACT_PATH`), else a
     :class:`StackedBatch`. Built under ``build_lock`` by the caller; cached."""
     return _stacked_batch(model_name, structure, key, size, rows, n_stacks, threads, build_lock,
-                          CONTACT_PATH and bool(contact_rows(model_name)))
+                          CONTACT_PATH and bool(contact_rows(model_name)), EXACT_TAIL)
 
 
 @functools.lru_cache(maxsize=64)
-def _stacked_batch(model_name, structure, key, size, rows, n_stacks, threads, build_lock, contact: bool):
-    if contact:
+def _stacked_batch(model_name, structure, key, size, rows, n_stacks, threads, build_lock, contact: bool,
+                   exact_tail: bool):
+    if contact:  # exact_tail: read by ContactStackedBatch, a key of the cache
         return ContactStackedBatch(model_name, structure, key, size, rows, n_stacks, threads, build_lock)
     return StackedBatch(stacked_crossing_function(model_name, structure, key, size, rows), size, n_stacks, threads)
 
