@@ -48,7 +48,7 @@ if str(ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 
-from busopt import batch, stack  # noqa: E402
+from busopt import batch, finer_grids, stack  # noqa: E402
 from busopt.bus import Bus  # noqa: E402
 from busopt.comfort import G, ComfortCriterion  # noqa: E402
 from busopt.hump_limits import hump_speed_limits  # noqa: E402
@@ -60,6 +60,7 @@ from busopt.speed_limit_settings import SpeedLimitSettings  # noqa: E402
 
 CRITERIA = (ComfortCriterion("peak", 0.5 * G), ComfortCriterion("mtvv", 0.63),
             ComfortCriterion("peak_weighted", 0.5 * G), ComfortCriterion("vdv", 1.0))
+MIN_GROUP = finer_grids.MIN_GROUP
 HUMPS = ("uk-round-top-75", "uk-table-75-1in10", "be-sinusoidal-120")
 GOAL = "the catalogue table, 2 buses x 3 load cases x 4 criteria, <= 30 s on 2 cores; one limit <= 0.1 s (issue 14)"
 
@@ -77,12 +78,14 @@ def buses() -> list:
 
 @contextlib.contextmanager
 def old_path():
-    """Every ``halfcar4`` member through the clipped equations (the path before the contact stacks)."""
-    stack.CONTACT_PATH = False
+    """Every ``halfcar4`` member through the clipped equations, tail included, and the finer-grid
+    groups as they come (the path before the contact stacks: without them the exact tail and the
+    stacking of small batches are off too)."""
+    stack.CONTACT_PATH, finer_grids.MIN_GROUP = False, 1
     try:
         yield
     finally:
-        stack.CONTACT_PATH = True
+        stack.CONTACT_PATH, finer_grids.MIN_GROUP = True, MIN_GROUP
 
 
 def timed(fn):

@@ -477,7 +477,7 @@ class ContactStackedBatch:
             self._split = sum(4 + f.n_params + r.n_params for f, r, _ in structure[: self.head])
         else:
             fn = stacked_crossing_function(model_name, structure, key, size, wide, True)
-        self.affine = StackedBatch(fn, size, n_stacks, threads)
+        self.stacks = StackedBatch(fn, size, n_stacks, threads)
         self.wide, self.keep, self.demand = wide, [wide.index(r) for r in rows], [wide.index(r) for r in contact]
         self.size, self.n_stacks, self.n_rows = size, n_stacks, len(rows)
         self.n_samples = sum(n for _, _, n in structure)
@@ -485,17 +485,21 @@ class ContactStackedBatch:
 
     def __call__(self, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray, members: np.ndarray) -> np.ndarray:
         """``Y[row, slot, sample]`` of the columns ``members``, as :meth:`StackedBatch.__call__`."""
-        if self.head == len(self.structure):
-            Y = self.affine(buses, speeds, road, members)
-        else:
-            Y, X = self.affine.evaluate(buses, speeds, road[: self._split], members)
-            Y = np.concatenate([Y, self._tail(buses[:, members], speeds[members], road, X)], axis=2)
+        Y = self.affine(buses, speeds, road, members)
         lifted = np.flatnonzero(self.lifts_off(Y, buses[:, members], speeds[members], road))
         out = Y[self.keep]
         self.lifted = np.unique(members[lifted]).size
         if lifted.size:
             out[:, lifted] = self._clipped(buses, speeds, road, members[lifted])
         return out
+
+    def affine(self, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray, members: np.ndarray) -> np.ndarray:
+        """``Y[wide row, slot, sample]`` of every member held in contact: the stacks (through the
+        head), the flat tail in closed form from their final states (:meth:`_tail`)."""
+        if self.head == len(self.structure):
+            return self.stacks(buses, speeds, road, members)
+        Y, X = self.stacks.evaluate(buses, speeds, road[: self._split], members)
+        return np.concatenate([Y, self._tail(buses[:, members], speeds[members], road, X)], axis=2)
 
     def _tail(self, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray, X: np.ndarray) -> np.ndarray:
         """``Y[wide row, k, tail sample]`` of the flat tail in contact, in closed form
