@@ -14,7 +14,6 @@ limits, the optimiser and the study all evaluate their batches through this modu
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import functools
 import math
@@ -24,7 +23,8 @@ import threading
 import casadi as ca
 import numpy as np
 
-from . import interrupt
+from . import interrupt, recent_batches
+from .recent_batches import forget_batches  # noqa: F401  (importable from here as before)
 from .crossing import (INTEGRAL_NAMES, OUTPUT_ROW, WEIGHTED_OUTPUT_ROW, crossing_comfort_function, crossing_function,
                        model_output_row, suspension_deflection_rows, tyre_load_rows, weighted_crossing_function)
 from .models import get_model
@@ -34,7 +34,8 @@ from .comfort import running_rms
 from .filtering import GAUSS_NODES, filter_samples
 from .finer_grids import FILTERED_METRICS, filter_groups, grouped_comfort
 from .phases import crossing_inputs, exposure_phases, plan_phases
-from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, stack_small, stacked_batch, step_key
+from .contact_stack import stack_small, stacked_batch
+from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, step_key
 
 __all__ = [
     "THREADS",
@@ -143,41 +144,6 @@ def call_cvodes(fn, what: str, *args):
     except RuntimeError as err:
         interrupt.check()
         raise RuntimeError(f"CVODES failed on a batch of {what}: {str(err).splitlines()[-1]}") from None
-
-
-#: The last batches :meth:`Crossing.evaluate` computed (the rows asked for), by everything they
-#: depend on (model, phase structure, tolerances, rows, road vector, buses, speeds): a hump table
-#: scans the same speeds of the same bus and hump once per criterion (peak and the filtered comfort
-#: metrics read the same rows at the same scan tolerance), and a repeat, or a batch of columns one
-#: of them holds, is a copy. At most :data:`RECENT_BATCHES` of at most :data:`RECENT_BYTES` each:
-#: a hump's criteria make ~6 scan batches and 2-4 root-finding pairs each, and two hump workers
-#: interleave theirs (8 evicted the peak scan before the filtered metrics read it, measured).
-_RECENT: collections.OrderedDict = collections.OrderedDict()
-_RECENT_LOCK = threading.Lock()
-RECENT_BATCHES, RECENT_BYTES = 48, 8_000_000
-
-
-def forget_batches() -> None:
-    """Drop the remembered batches (benchmarks time a scan afresh)."""
-    with _RECENT_LOCK:
-        _RECENT.clear()
-
-
-def _remembered_columns(road: tuple, buses: np.ndarray, speeds: np.ndarray):
-    """The batch ``(buses, speeds)`` on the crossing ``road`` (everything :meth:`Crossing.evaluate`
-    keys a batch by but its columns) cut from a remembered batch that holds every one of its
-    columns, else None (caller holds :data:`_RECENT_LOCK`). A hump's filtered metrics scan its
-    faster speeds on the plain scan's grid (:func:`busopt.finer_grids.filter_groups`): the peak
-    scan's crossings. Each crossing is integrated on its own (a stack's members never interact),
-    so a column is the same in any batch, up to the stack's tolerance."""
-    for out, other, B, V in reversed(_RECENT.values()):
-        if other != road or B.shape[0] != buses.shape[0]:
-            continue
-        where = {(v, B[:, k].tobytes()): k for k, v in enumerate(V)}
-        columns = [where.get((v, buses[:, k].tobytes())) for k, v in enumerate(speeds)]
-        if None not in columns:
-            return out[:, columns]
-    return None
 
 
 class _Batch:
@@ -327,24 +293,13 @@ class Crossing:
         buses, speeds = as_batch(buses, speeds)
         index = tuple(sorted(self.rows[r] for r in rows)) if rows is not None else tuple(range(len(self.rows)))
         road = (self.model, self.structure, self.options.integrator_key, index, bool(stacked), self.road.tobytes())
-        key = road + (buses.shape, buses.tobytes(), speeds.tobytes())
-        with _RECENT_LOCK:
-            if key in _RECENT:
-                _RECENT.move_to_end(key)
-                found = _RECENT[key][0]
-            else:
-                found = _remembered_columns(road, buses, speeds)
+        found = recent_batches.recall(road, buses, speeds)
         if found is not None:
             out = np.full((len(self.rows), speeds.size, self.n_samples), np.nan)
             out[list(index)] = found
             return out
         out = self._evaluate(buses, speeds, index, stacked)
-        rows = out[list(index)]  # the rows asked for: the others are NaN
-        if rows.nbytes <= RECENT_BYTES and RECENT_BATCHES:
-            with _RECENT_LOCK:
-                _RECENT[key] = (rows.copy(), road, buses.copy(), speeds.copy())
-                while len(_RECENT) > RECENT_BATCHES:
-                    _RECENT.popitem(last=False)
+        recent_batches.remember(road, buses, speeds, out[list(index)])  # the rows asked for: the others are NaN
         return out
 
     def _evaluate(self, buses, speeds, index: tuple, stacked: bool) -> np.ndarray:

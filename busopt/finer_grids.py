@@ -38,7 +38,7 @@ def _road_copy(cls, route, wheelbase: float, tail: float, model: str, options, n
 
 #: Fewest crossings of a group on its own grid: a smaller group joins its finer neighbour, or
 #: brings its coarser neighbour onto its own grid (a finer grid is never less accurate), so that
-#: each group stacks (:func:`busopt.stack.stack_small`: one crossing alone runs unstacked, 2-4x the
+#: each group stacks (:func:`busopt.contact_stack.stack_small`: one crossing alone runs unstacked, 2-4x the
 #: cost of a member of a stack of two, measured on the city bus at 1 m/s).
 MIN_GROUP = 2
 

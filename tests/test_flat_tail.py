@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm as scipy_expm
 
-from busopt import batch, finer_grids, stack
+from busopt import batch, contact_stack, finer_grids, stack
 from busopt.batch import Crossing, scan_options
 from busopt.bus import Bus
 from busopt.flat_tail import expm, flat_tail_start, propagate, tail_matrices
@@ -119,13 +119,13 @@ def _lifted_rows(bus, speeds, monkeypatch):
     clipped one member at a time at the default tolerances and at reltol 1e-13 (the reference)."""
     crossing = Crossing(Route.single(Bump(0.1, 0.9)), bus.wheelbase, 15.0, "halfcar4", SolverOptions())
     parts = []
-    run = stack.ContactStackedBatch._clipped_run
+    run = contact_stack.ContactStackedBatch._clipped_run
 
     def spy(self, buses, v, road, structure, rows, initial=None):
         parts.append(("whole" if structure == self.structure else "head" if initial is None else "tail", v.size))
         return run(self, buses, v, road, structure, rows, initial)
 
-    monkeypatch.setattr(stack.ContactStackedBatch, "_clipped_run", spy)
+    monkeypatch.setattr(contact_stack.ContactStackedBatch, "_clipped_run", spy)
     got = _evaluate(crossing, _vector(bus), speeds, True)
     monkeypatch.setattr(stack, "CONTACT_PATH", False)
     single = _evaluate(crossing, _vector(bus), speeds, False, stacked=False)
@@ -149,7 +149,7 @@ def test_lifted_members_match_the_clipped_equations_with_the_tail_split(bus, mon
 
 
 def test_a_small_batch_is_at_least_as_accurate_as_one_at_a_time(monkeypatch):
-    """4 speeds (stacked since halfcar4's small batches are, :func:`busopt.stack.stack_small`), all
+    """4 speeds (stacked since halfcar4's small batches are, :func:`busopt.contact_stack.stack_small`), all
     lifted, the undamped Yutong: each row's worst error against the reference at most one crossing
     at a time's (the stacks at 100x tighter tolerances; measured worst 1.3e-7 against 7.1e-6)."""
     crossing, got, single, truth, parts = _lifted_rows(YUTONG, np.linspace(6.0, 14.0, 4), monkeypatch)
@@ -165,19 +165,19 @@ def test_small_halfcar4_batches_are_stacked_and_agree_with_one_at_a_time():
     crossing = Crossing(Route.single(standard_hump("uk-round-top-75").feature), CITY.wheelbase, 20.0, "halfcar4",
                         SolverOptions())
     speeds = np.array([2.0, 7.5])
-    assert stack.stack_small("halfcar4") and not stack.stack_small("halfcar")
+    assert contact_stack.stack_small("halfcar4") and not contact_stack.stack_small("halfcar")
     calls = []
-    original = stack.ContactStackedBatch.__call__
+    original = contact_stack.ContactStackedBatch.__call__
 
     def spy(self, *args):
         calls.append(1)
         return original(self, *args)
 
-    stack.ContactStackedBatch.__call__ = spy
+    contact_stack.ContactStackedBatch.__call__ = spy
     try:
         got = _evaluate(crossing, _vector(CITY), speeds, True)
     finally:
-        stack.ContactStackedBatch.__call__ = original
+        contact_stack.ContactStackedBatch.__call__ = original
     assert calls
     _assert_rows_agree(crossing, got, _evaluate(crossing, _vector(CITY), speeds, True, stacked=False))
 

@@ -20,7 +20,8 @@ from busopt.models.common import pack
 from busopt.peaks import hermite_peak
 from busopt.phases import SolverOptions
 from busopt.road import Bump, CosineSection, Route
-from busopt.stack import ContactStackedBatch, affine_matrices, contact_rows
+from busopt.contact_stack import ContactStackedBatch
+from busopt.stack import affine_matrices, contact_rows
 
 from exact import exact_halfcar4, exact_peaks
 
