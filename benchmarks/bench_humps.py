@@ -2,12 +2,16 @@
 """``busopt humps`` tables (``hump_speed_limits``, ``halfcar4``): the whole catalogue, and the
 current path against the one it replaces, in this same process.
 
-The current path integrates ``halfcar4``'s stacks in contact as matrix products and re-runs only
-the members that lift off (``busopt.stack.CONTACT_PATH``), runs every criterion of a hump in turn
-so that they share its scan, and computes the humps on one worker thread per core. The old path,
-reproduced here: every member through the clipped equations (``CONTACT_PATH = False``), one
-worker, and every criterion over every hump in turn with the remembered batches forgotten between
-criteria (over the 13 catalogue humps the old loop had evicted them before the next criterion).
+The current path integrates ``halfcar4``'s stacks in contact as matrix products, the flat tail in
+closed form (``busopt.flat_tail``), and re-runs only the members that lift off
+(``busopt.contact_stack``: the head clipped, the tail exact again where both wheels stay on the
+road along it); stacks batches of 2 or more; runs every criterion of a hump in turn so that they
+share its scan (the filtered metrics cut their faster speeds from the peak scan's batch,
+``busopt.recent_batches``), merges finer-grid groups of one speed, and computes the humps on one
+worker thread per core. The old path, reproduced here: every member through the clipped equations,
+tail included (``CONTACT_PATH = False``: no exact tail, small batches one crossing at a time), the
+finer-grid groups as they come (``MIN_GROUP = 1``), one worker, and every criterion over every hump
+in turn with the remembered batches forgotten between criteria.
 
 Buses: the city bus in its three load cases (``busopt.load_cases``) and the Yutong as given, with
 30 seated passengers, and with 60 standing besides (68 kg each, the city bus's zones and heights

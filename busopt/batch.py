@@ -3,7 +3,8 @@
 A :class:`Crossing` holds a road's phases and cached crossing function; :meth:`Crossing.evaluate`
 integrates a batch (buses x speeds) as stacks of crossings, one ODE per stack
 (:mod:`busopt.stack`), mapped over CasADi's threads; a batch of fewer than
-:data:`busopt.stack.MIN_STACKED` maps the one-crossing function over its columns instead, in chunks
+:data:`busopt.stack.MIN_STACKED` (``halfcar4``: fewer than 2, :func:`busopt.contact_stack.stack_small`)
+maps the one-crossing function over its columns instead, in chunks
 of at most :data:`CHUNK` columns, dealt out to balance the threads (:func:`thread_order`).
 :meth:`Crossing.comfort` filters those crossings' axle accelerations through Wk
 (:mod:`busopt.filtering`) for ``peak_weighted``, ``mtvv`` and ``vdv``, and maps the weighted
@@ -285,8 +286,10 @@ class Crossing:
             Output rows to return (keys of :data:`busopt.crossing.OUTPUT_ROW`), default all; rows not
             asked for are filled with NaN.
         stacked : bool
-            Integrate a batch of :data:`busopt.stack.MIN_STACKED` or more crossings as stacks
-            (:mod:`busopt.stack`, at the tighter tolerances of :func:`busopt.stack.stack_key`);
+            Integrate a batch of :data:`busopt.stack.MIN_STACKED` or more crossings (``halfcar4``: 2
+            or more, its tail then exact) as stacks (:mod:`busopt.stack`, at the tighter tolerances of
+            :func:`busopt.stack.stack_key`); a batch whose columns a remembered one holds is cut from
+            it (:mod:`busopt.recent_batches`);
             False, a smaller batch, or buses of different wheelbases: one crossing per CVODES
             call, thread-mapped.
         """
