@@ -6,7 +6,8 @@ sample interval in time grows, and the Wk transient after a kink of the road (a 
 a step of the acceleration; the transient lasts ~10 ms) falls between samples. A crossing whose
 interval exceeds :data:`FILTER_DT` is therefore filtered on a copy of its road whose sample
 spacing is halved until it does not (:func:`filter_groups`): octaves, so that a batch needs few
-grids, each built once per road.
+grids, each built once per road; a group of a single speed joins a neighbour on the finer of their
+grids (:data:`MIN_GROUP`), so that it is stacked like the others.
 """
 
 from __future__ import annotations
