@@ -2,12 +2,16 @@
 """``busopt humps`` tables (``hump_speed_limits``, ``halfcar4``): the whole catalogue, and the
 current path against the one it replaces, in this same process.
 
-The current path integrates ``halfcar4``'s stacks in contact as matrix products and re-runs only
-the members that lift off (``busopt.stack.CONTACT_PATH``), runs every criterion of a hump in turn
-so that they share its scan, and computes the humps on one worker thread per core. The old path,
-reproduced here: every member through the clipped equations (``CONTACT_PATH = False``), one
-worker, and every criterion over every hump in turn with the remembered batches forgotten between
-criteria (over the 13 catalogue humps the old loop had evicted them before the next criterion).
+The current path integrates ``halfcar4``'s stacks in contact as matrix products, the flat tail in
+closed form (``busopt.flat_tail``), and re-runs only the members that lift off
+(``busopt.contact_stack``: the head clipped, the tail exact again where both wheels stay on the
+road along it); stacks batches of 2 or more; runs every criterion of a hump in turn so that they
+share its scan (the filtered metrics cut their faster speeds from the peak scan's batch,
+``busopt.recent_batches``), merges finer-grid groups of one speed, and computes the humps on one
+worker thread per core. The old path, reproduced here: every member through the clipped equations,
+tail included (``CONTACT_PATH = False``: no exact tail, small batches one crossing at a time), the
+finer-grid groups as they come (``MIN_GROUP = 1``), one worker, and every criterion over every hump
+in turn with the remembered batches forgotten between criteria.
 
 Buses: the city bus in its three load cases (``busopt.load_cases``) and the Yutong as given, with
 30 seated passengers, and with 60 standing besides (68 kg each, the city bus's zones and heights
@@ -48,7 +52,7 @@ if str(ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 
-from busopt import batch, stack  # noqa: E402
+from busopt import batch, finer_grids, stack  # noqa: E402
 from busopt.bus import Bus  # noqa: E402
 from busopt.comfort import G, ComfortCriterion  # noqa: E402
 from busopt.hump_limits import hump_speed_limits  # noqa: E402
@@ -60,6 +64,7 @@ from busopt.speed_limit_settings import SpeedLimitSettings  # noqa: E402
 
 CRITERIA = (ComfortCriterion("peak", 0.5 * G), ComfortCriterion("mtvv", 0.63),
             ComfortCriterion("peak_weighted", 0.5 * G), ComfortCriterion("vdv", 1.0))
+MIN_GROUP = finer_grids.MIN_GROUP
 HUMPS = ("uk-round-top-75", "uk-table-75-1in10", "be-sinusoidal-120")
 GOAL = "the catalogue table, 2 buses x 3 load cases x 4 criteria, <= 30 s on 2 cores; one limit <= 0.1 s (issue 14)"
 
@@ -77,12 +82,14 @@ def buses() -> list:
 
 @contextlib.contextmanager
 def old_path():
-    """Every ``halfcar4`` member through the clipped equations (the path before the contact stacks)."""
-    stack.CONTACT_PATH = False
+    """Every ``halfcar4`` member through the clipped equations, tail included, and the finer-grid
+    groups as they come (the path before the contact stacks: without them the exact tail and the
+    stacking of small batches are off too)."""
+    stack.CONTACT_PATH, finer_grids.MIN_GROUP = False, 1
     try:
         yield
     finally:
-        stack.CONTACT_PATH = True
+        stack.CONTACT_PATH, finer_grids.MIN_GROUP = True, MIN_GROUP
 
 
 def timed(fn):

@@ -3,8 +3,9 @@
 A :class:`Crossing` holds a road's phases and cached crossing function; :meth:`Crossing.evaluate`
 integrates a batch (buses x speeds) as stacks of crossings, one ODE per stack
 (:mod:`busopt.stack`), mapped over CasADi's threads; a batch of fewer than
-:data:`busopt.stack.MIN_STACKED` maps the one-crossing function over its columns instead, in chunks
-of at most :data:`CHUNK` columns, dealt out to balance the threads (:func:`busopt.threads.thread_order`).
+:data:`busopt.stack.MIN_STACKED` (``halfcar4``: fewer than 2, :func:`busopt.contact_stack.stack_small`)
+maps the one-crossing function over its columns instead, in chunks of at most :data:`CHUNK`
+columns, dealt out to balance the threads (:func:`busopt.threads.thread_order`).
 :meth:`Crossing.comfort` filters those crossings' axle accelerations through Wk
 (:mod:`busopt.filtering`) for ``peak_weighted``, ``mtvv`` and ``vdv``, and maps the weighted
 crossing (one per CVODES call) for ``weighted_rms``. The accuracy regimes of the scans
@@ -14,7 +15,6 @@ limits, the optimiser and the study all evaluate their batches through this modu
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import functools
 import math
@@ -23,7 +23,8 @@ import threading
 import casadi as ca
 import numpy as np
 
-from . import interrupt
+from . import interrupt, recent_batches
+from .recent_batches import forget_batches  # noqa: F401  (importable from here as before)
 from .crossing import (INTEGRAL_NAMES, OUTPUT_ROW, WEIGHTED_OUTPUT_ROW, crossing_comfort_function, crossing_function,
                        model_output_row, suspension_deflection_rows, tyre_load_rows, weighted_crossing_function)
 from .models import get_model
@@ -33,7 +34,8 @@ from .comfort import running_rms
 from .filtering import GAUSS_NODES, filter_samples
 from .finer_grids import FILTERED_METRICS, filter_groups, grouped_comfort
 from .phases import crossing_inputs, exposure_phases, plan_phases
-from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, stacked_batch, step_key
+from .contact_stack import stack_small, stacked_batch
+from .stack import MIN_STACKED, StackedBatch, member_order, plan, stack_key, step_key
 from .threads import THREADS, map_threads, mapped, thread_order
 
 __all__ = ["THREADS", "CHUNK", "BUILD_LOCK", "SCAN_RELTOL", "SPEED_SCAN_RELTOL", "scan_options", "thread_order",
@@ -119,22 +121,6 @@ def call_cvodes(fn, what: str, *args):
     except RuntimeError as err:
         interrupt.check()
         raise RuntimeError(f"CVODES failed on a batch of {what}: {str(err).splitlines()[-1]}") from None
-
-
-#: The last batches :meth:`Crossing.evaluate` computed, by everything they depend on (model, phase
-#: structure, tolerances, rows, road vector, buses, speeds): a hump table scans the same speeds of
-#: the same bus and hump once per criterion (peak and the filtered comfort metrics read the same
-#: rows at the same scan tolerance), and a repeat is a copy. At most :data:`RECENT_BATCHES` of at
-#: most :data:`RECENT_BYTES` each.
-_RECENT: collections.OrderedDict = collections.OrderedDict()
-_RECENT_LOCK = threading.Lock()
-RECENT_BATCHES, RECENT_BYTES = 8, 32_000_000
-
-
-def forget_batches() -> None:
-    """Drop the remembered batches (benchmarks time a scan afresh)."""
-    with _RECENT_LOCK:
-        _RECENT.clear()
 
 
 class _Batch:
@@ -278,8 +264,10 @@ class Crossing:
             Output rows to return (keys of :data:`busopt.crossing.OUTPUT_ROW`), default all; rows not
             asked for are filled with NaN.
         stacked : bool
-            Integrate a batch of :data:`busopt.stack.MIN_STACKED` or more crossings as stacks
-            (:mod:`busopt.stack`, at the tighter tolerances of :func:`busopt.stack.stack_key`);
+            Integrate a batch of :data:`busopt.stack.MIN_STACKED` or more crossings (``halfcar4``: 2
+            or more, its tail then exact) as stacks (:mod:`busopt.stack`, at the tighter tolerances of
+            :func:`busopt.stack.stack_key`); a batch whose columns a remembered one holds is cut from
+            it (:mod:`busopt.recent_batches`);
             False, a smaller batch, or buses of different wheelbases: one crossing per CVODES
             call, thread-mapped.
         blocks : tuple of int, optional
@@ -289,18 +277,15 @@ class Crossing:
         """
         buses, speeds = as_batch(buses, speeds)
         index = tuple(sorted(self.rows[r] for r in rows)) if rows is not None else tuple(range(len(self.rows)))
-        key = (self.model, self.structure, self.options.integrator_key, index, bool(stacked), self.road.tobytes(),
-               buses.shape, buses.tobytes(), speeds.tobytes(), blocks)
-        with _RECENT_LOCK:
-            if key in _RECENT:
-                _RECENT.move_to_end(key)
-                return _RECENT[key].copy()
+        road = (self.model, self.structure, self.options.integrator_key, index, bool(stacked), self.road.tobytes(),
+                blocks)
+        found = recent_batches.recall(road, buses, speeds)
+        if found is not None:
+            out = np.full((len(self.rows), speeds.size, self.n_samples), np.nan)
+            out[list(index)] = found
+            return out
         out = self._evaluate(buses, speeds, index, stacked, blocks)
-        if out.nbytes <= RECENT_BYTES and RECENT_BATCHES:
-            with _RECENT_LOCK:
-                _RECENT[key] = out.copy()
-                while len(_RECENT) > RECENT_BATCHES:
-                    _RECENT.popitem(last=False)
+        recent_batches.remember(road, buses, speeds, out[list(index)])  # the rows asked for: the others are NaN
         return out
 
     def _evaluate(self, buses, speeds, index: tuple, stacked: bool, blocks: tuple | None = None) -> np.ndarray:
@@ -309,9 +294,10 @@ class Crossing:
         out = np.full((len(self.rows), speeds.size, self.n_samples), np.nan)
         edges = np.cumsum((0, *(blocks or (speeds.size,))))
         lengths = buses[self._wheelbase_rows].sum(axis=0)  # a stack has one rear-wheel offset
+        fewest = 2 if stack_small(self.model) else MIN_STACKED
         stacks: dict = {}  # stack size -> [(slots, step key of its slowest member)]
         for a, b in zip(edges[:-1], edges[1:]):
-            if not (stacked and b - a >= MIN_STACKED and np.all(lengths[a:b] == lengths[a])):
+            if not (stacked and b - a >= fewest and np.all(lengths[a:b] == lengths[a])):
                 self._evaluate_alone(buses[:, a:b], speeds[a:b], index, out[:, a:b])
                 continue
             size, n_stacks = plan(b - a, THREADS)

@@ -50,8 +50,7 @@ from . import interrupt
 from .crossing import model_output_row, phase_equations
 from .models import get_model
 from .models.common import RoadInput, output_rows, rate_name, unpack, wheelbase
-from .peaks import hermite_max
-from .threads import map_threads, mapped
+from .threads import map_threads
 
 __all__ = ["STACK_SIZE", "STACK_TIGHTENING", "MIN_STACKED", "stack_key", "step_key", "road_function",
            "stacked_crossing_function", "SIZES", "plan", "member_order", "StackedBatch", "CONTACT_PATH",
@@ -220,8 +219,8 @@ def _affine_phase(model_name: str, front, rear, n_samples: int, key: tuple, size
     return ca.Function("affine_phase", [X0, Jq, Gq, Cp, Dq, rq], [Xg[:, -1], Y])
 
 
-def _affine_chain(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple, in_contact: bool):
-    """The affine phases chained on symbols: ``(bus, v, road, [Y per phase])``."""
+def affine_chain(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple, in_contact: bool):
+    """The affine phases chained on symbols: ``(bus, v, road, [Y per phase], final state)``."""
     model = get_model(model_name)
     fn, J_sparsity, _ = affine_matrices(model_name, rows, in_contact)
     bus = ca.MX.sym("bus", len(model.parameters), size)
@@ -238,7 +237,7 @@ def _affine_chain(model_name: str, structure: tuple, key: tuple, size: int, rows
         state, Y = phase(state, ca.vec(J), Gt.T, ca.vec(C), Dt.T, ca.vertcat(road[i : i + k], L))
         blocks.append(Y)
         i += k
-    return bus, speed, road, blocks
+    return bus, speed, road, blocks, state
 
 
 @functools.lru_cache(maxsize=None)
@@ -275,14 +274,15 @@ def _stacked_phase(model_name: str, front, rear, n_samples: int, key: tuple, siz
     return ca.Function("stacked_phase", [X0, Pm, rm], [ca.reshape(Xg[:, -1], nx, size), Y])
 
 
-def _chain(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple):
-    """The phases of any model chained on symbols: ``(bus, v, road, [Y per phase])``, each ``Y``
-    in the affine layout (row ``k n_rows + i``, one column per sample)."""
+def own_chain(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple, initial=None):
+    """The phases of any model chained on symbols: ``(bus, v, road, [Y per phase], final state)``,
+    each ``Y`` in the affine layout (row ``k n_rows + i``, one column per sample), from rest or
+    from the symbol ``initial`` (n_states x size)."""
     model = get_model(model_name)
     bus = ca.MX.sym("bus", len(model.parameters), size)
     speed = ca.MX.sym("v", 1, size)
     road = ca.MX.sym("road", sum(4 + f.n_params + r.n_params for f, r, _ in structure))
-    state = ca.MX.zeros(len(model.states), size)
+    state = ca.MX.zeros(len(model.states), size) if initial is None else initial
     blocks, i = [], 0
     for front, rear, n in structure:
         fn = _stacked_phase(model_name, front, rear, n, key, size)
@@ -290,7 +290,7 @@ def _chain(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple
         state, Y = fn(state, ca.vertcat(bus, speed), road[i : i + k])
         blocks.append(ca.reshape(Y[list(rows), :], len(rows) * size, n))
         i += k
-    return bus, speed, road, blocks
+    return bus, speed, road, blocks, ca.vec(state)
 
 
 @functools.lru_cache(maxsize=None)
@@ -314,11 +314,11 @@ def stacked_crossing_function(model_name: str, structure: tuple, key: tuple, siz
     respect to ``cg_to_front_axle``/``cg_to_rear_axle`` are not per member.
     """
     if affine_matrices(model_name, rows, in_contact) is not None:
-        bus, speed, road, blocks = _affine_chain(model_name, structure, key, size, rows, in_contact)
+        bus, speed, road, blocks, _ = affine_chain(model_name, structure, key, size, rows, in_contact)
     elif in_contact:
         raise ValueError(f"model {model_name!r} has no affine in-contact equations")
     else:
-        bus, speed, road, blocks = _chain(model_name, structure, key, size, rows)
+        bus, speed, road, blocks, _ = own_chain(model_name, structure, key, size, rows)
     Y = ca.densify(ca.horzcat(*blocks))
     return ca.Function("stacked_crossing", [bus, speed, road], [Y], ["bus", "v", "road"], ["y"])
 
@@ -345,17 +345,30 @@ class StackedBatch:
         self.size, self.n_stacks = size, n_stacks
         self.n_rows = function.size1_out(0) // size
         self.n_samples = function.size2_out(0)
-        self.inputs = [np.zeros(self.function.nnz_in(i)) for i in range(3)]
+        self.inputs = [np.zeros(self.function.nnz_in(i)) for i in range(self.function.n_in())]
         self.output = np.zeros(self.function.nnz_out(0))
         self.buffer, self._eval = self.function.buffer()
         for i, array in enumerate(self.inputs):
             self.buffer.set_arg(i, memoryview(array))
         self.buffer.set_res(0, memoryview(self.output))
         self.lock = threading.Lock()
+        #: The second output (:func:`stacked_head_function`'s final states), when there is one.
+        self.states = np.zeros(self.function.nnz_out(1)) if self.function.n_out() > 1 else None
+        if self.states is not None:
+            self.buffer.set_res(1, memoryview(self.states))
 
     def __call__(self, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray, members: np.ndarray) -> np.ndarray:
         """``Y[row, slot, sample]`` of the columns ``members`` (size n_stacks, stack after stack)."""
+        return self.evaluate(buses, speeds, road, members)[0]
+
+    def evaluate(self, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray, members: np.ndarray,
+                 initial: np.ndarray | None = None) -> tuple:
+        """``(Y, X_end)``: :meth:`__call__`'s ``Y`` and the final states ``X_end[slot, state]`` (None
+        without a second output); ``initial[column, state]``: the states to start from, for a
+        function that takes them (:func:`stacked_tail_function`)."""
         with self.lock:
+            if initial is not None:
+                self.inputs[3][:] = initial[members].ravel()
             self.inputs[0][:] = buses[:, members].ravel(order="F")
             self.inputs[1][:] = speeds[members]
             self.inputs[2][:] = np.tile(road, self.n_stacks)
@@ -365,7 +378,9 @@ class StackedBatch:
                 raise RuntimeError("the integrator failed (CVODES returned an error)")
             # Column-major (size n_rows, n_stacks n_samples): C-ordered (stack, sample, member, row).
             out = self.output.reshape(self.n_stacks, self.n_samples, self.size, self.n_rows)
-            return out.transpose(3, 0, 2, 1).reshape(self.n_rows, self.n_stacks * self.size, self.n_samples)
+            Y = out.transpose(3, 0, 2, 1).reshape(self.n_rows, self.n_stacks * self.size, self.n_samples)
+            states = None if self.states is None else self.states.reshape(self.n_stacks * self.size, -1).copy()
+            return Y, states
 
 
 #: Integrate the stacks of a nonsmooth model with affine in-contact equations (``halfcar4``) in
@@ -378,6 +393,9 @@ CONTACT_PATH = True
 #: member that lifts off crosses zero there; the margin covers the refinement's error (O(h^4):
 #: ~3e-4 of the wheel-hop amplitude at 11 samples per wheel-hop period, the scans' coarsest grid).
 LIFT_OFF_MARGIN = 0.01
+#: The in-contact stacks solve the crossing's flat tail in closed form (:mod:`busopt.flat_tail`);
+#: False: CVODES integrates it like every other phase (the benchmarks' baseline, same process).
+EXACT_TAIL = True
 
 
 def contact_rows(model_name: str) -> tuple:
@@ -390,95 +408,6 @@ def contact_rows(model_name: str) -> tuple:
     return found if found and affine_matrices(model_name, found, True) is not None else ()
 
 
-def phase_runs(structure: tuple, road: np.ndarray) -> tuple[np.ndarray, list]:
-    """Sample positions of the front wheel [m] and the runs of samples of each phase, from a
-    crossing's ``structure`` and road vector (each phase's block starts with its ``x0, x1``)."""
-    xs, runs, i, first = [], [], 0, 0
-    for front, rear, n in structure:
-        xs.append(np.linspace(road[i], road[i + 1], n))
-        runs.append(slice(first, first + n))
-        i, first = i + 4 + front.n_params + rear.n_params, first + n
-    return np.concatenate(xs), runs
-
-
-class ContactStackedBatch:
-    """Stacks of a nonsmooth model integrated in contact (matrix products: :func:`affine_matrices`
-    with ``in_contact``), and the members whose contact demand does not stay above
-    :data:`LIFT_OFF_MARGIN` of the static tyre load re-run through the model's own equations
-    (:func:`_chain`, one output interval per step): what :class:`StackedBatch` does, faster.
-    ``lifted`` counts the distinct members the last call re-ran."""
-
-    def __init__(self, model_name: str, structure: tuple, key: tuple, size: int, rows: tuple, n_stacks: int,
-                 threads: int, build_lock):
-        self.model, self.structure, self.rows = get_model(model_name), structure, rows
-        self._clipped_args = (model_name, structure, key, rows, threads)
-        contact = contact_rows(model_name)
-        wide = tuple(sorted(set(rows) | set(contact)))
-        fn = stacked_crossing_function(model_name, structure, key, size, wide, True)
-        self.affine = StackedBatch(fn, size, n_stacks, threads)
-        self.keep, self.demand = [wide.index(r) for r in rows], [wide.index(r) for r in contact]
-        self.size, self.n_stacks, self.n_rows, self.n_samples = size, n_stacks, len(rows), self.affine.n_samples
-        self.build_lock, self.lifted = build_lock, 0
-
-    def __call__(self, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray, members: np.ndarray) -> np.ndarray:
-        """``Y[row, slot, sample]`` of the columns ``members``, as :meth:`StackedBatch.__call__`."""
-        Y = self.affine(buses, speeds, road, members)
-        lifted = np.flatnonzero(self.lifts_off(Y, buses[:, members], speeds[members], road))
-        out = Y[self.keep]
-        self.lifted = np.unique(members[lifted]).size
-        if lifted.size:
-            out[:, lifted] = self._clipped(buses, speeds, road, members[lifted])
-        return out
-
-    def lifts_off(self, Y: np.ndarray, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray) -> np.ndarray:
-        """Per slot of ``Y`` (the in-contact rows): True where a contact demand, refined between
-        samples, falls below :data:`LIFT_OFF_MARGIN` of its static tyre load (``buses`` and
-        ``speeds`` the slots')."""
-        n = len(self.demand) // 2
-        x, runs = phase_runs(self.structure, road)
-        t = x[None, :] / speeds[:, None]
-        demand, rate = Y[self.demand[:n]], Y[self.demand[n:]]
-        least = -hermite_max(t, -demand, -rate, runs)  # (axle, slot)
-        static = np.array(self.model.static_tyre_loads(unpack(self.model, buses)), dtype=float)
-        return np.any(least < LIFT_OFF_MARGIN * static, axis=0)
-
-    def _clipped(self, buses: np.ndarray, speeds: np.ndarray, road: np.ndarray, columns: np.ndarray) -> np.ndarray:
-        """``Y[row, k, sample]`` of the columns ``columns`` through the model's own equations."""
-        model_name, structure, key, rows, threads = self._clipped_args
-        unique, inverse = np.unique(columns, return_inverse=True)
-        size, n_stacks = plan(unique.size, threads)
-        slots = member_order(step_key(model_name, buses[:, unique], speeds[unique]), size, n_stacks, threads)
-        with self.build_lock:
-            batch = _clipped_batch(model_name, structure, key, size, rows, n_stacks, threads)
-        Y = batch(buses[:, unique], speeds[unique], road, slots)
-        own = np.empty((len(rows), unique.size, self.n_samples))
-        own[:, slots] = Y
-        return own[:, np.ravel(inverse)]
-
-
-@mapped
-@functools.lru_cache(maxsize=32)
-def _clipped_batch(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple, n_stacks: int, threads: int):
-    return StackedBatch(stacked_crossing_function(model_name, structure, key, size, rows), size, n_stacks, threads)
-
-
-def stacked_batch(model_name: str, structure: tuple, key: tuple, size: int, rows: tuple, n_stacks: int, threads: int,
-                  build_lock):
-    """The evaluator of ``n_stacks`` stacks of ``size`` on ``threads``: a :class:`ContactStackedBatch`
-    for a model with an affine in-contact path (while :data:`CONTACT_PATH`), else a
-    :class:`StackedBatch`. Built under ``build_lock`` by the caller; cached."""
-    return _stacked_batch(model_name, structure, key, size, rows, n_stacks, threads, build_lock,
-                          CONTACT_PATH and bool(contact_rows(model_name)))
-
-
-@mapped
-@functools.lru_cache(maxsize=64)
-def _stacked_batch(model_name, structure, key, size, rows, n_stacks, threads, build_lock, contact: bool):
-    if contact:
-        return ContactStackedBatch(model_name, structure, key, size, rows, n_stacks, threads, build_lock)
-    return StackedBatch(stacked_crossing_function(model_name, structure, key, size, rows), size, n_stacks, threads)
-
-
 def member_order(keys: np.ndarray, size: int, n_stacks: int, threads: int) -> np.ndarray:
     """The columns of every slot of ``n_stacks`` stacks of ``size``: sorted by ``keys`` (most
     steps first), cut into consecutive stacks, the stacks dealt out to the threads in turn (a
@@ -488,3 +417,4 @@ def member_order(keys: np.ndarray, size: int, n_stacks: int, threads: int) -> np
     slots = np.concatenate([order, np.repeat(order[-1:], size * n_stacks - order.size)]).reshape(n_stacks, size)
     dealt = np.concatenate([np.arange(t, n_stacks, threads) for t in range(min(threads, n_stacks))])
     return slots[dealt].ravel()
+
