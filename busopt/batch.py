@@ -251,7 +251,8 @@ class Crossing:
         names = parameter_names(get_model(model))
         self._wheelbase_rows = [names.index("cg_to_front_axle"), names.index("cg_to_rear_axle")]
 
-    def evaluate(self, buses, speeds, rows=None, stacked: bool = True, blocks: tuple | None = None) -> np.ndarray:
+    def evaluate(self, buses, speeds, rows=None, stacked: bool = True, blocks: tuple | None = None,
+                 cut: bool = False) -> np.ndarray:
         """Outputs of a batch of crossings: ``Y[row, crossing, sample]``.
 
         Parameters
@@ -266,20 +267,22 @@ class Crossing:
         stacked : bool
             Integrate a batch of :data:`busopt.stack.MIN_STACKED` or more crossings (``halfcar4``: 2
             or more, its tail then exact) as stacks (:mod:`busopt.stack`, at the tighter tolerances of
-            :func:`busopt.stack.stack_key`); a batch whose columns a remembered one holds is cut from
-            it (:mod:`busopt.recent_batches`);
-            False, a smaller batch, or buses of different wheelbases: one crossing per CVODES
-            call, thread-mapped.
+            :func:`busopt.stack.stack_key`); False, a smaller batch, or buses of different
+            wheelbases: one crossing per CVODES call, thread-mapped. A repeat of a remembered
+            batch is a copy (:mod:`busopt.recent_batches`).
         blocks : tuple of int, optional
             Consecutive blocks of columns of these sizes, each cut into its own stacks (its outputs
             bit for bit those of the block alone), the stacks of all in shared calls over the
             threads (:func:`busopt.sweep.engine.evaluate_chunks`).
+        cut : bool
+            A batch whose columns a remembered one holds may be cut from it
+            (:func:`busopt.recent_batches.recall`; the filtered metrics read the peak scan's).
         """
         buses, speeds = as_batch(buses, speeds)
         index = tuple(sorted(self.rows[r] for r in rows)) if rows is not None else tuple(range(len(self.rows)))
         road = (self.model, self.structure, self.options.integrator_key, index, bool(stacked), self.road.tobytes(),
                 blocks)
-        found = recent_batches.recall(road, buses, speeds)
+        found = recent_batches.recall(road, buses, speeds, cut)
         if found is not None:
             out = np.full((len(self.rows), speeds.size, self.n_samples), np.nan)
             out[list(index)] = found
@@ -392,7 +395,7 @@ class Crossing:
         buses, speeds = as_batch(buses, speeds)
         for i in range(0, speeds.size, FILTER_BLOCK):
             j = min(i + FILTER_BLOCK, speeds.size)
-            Y = self.evaluate(buses[:, i:j], speeds[i:j], ACCELERATION_ROWS)
+            Y = self.evaluate(buses[:, i:j], speeds[i:j], ACCELERATION_ROWS, cut=True)
             a = np.stack([Y[self.rows["ddz_front"]], Y[self.rows["ddz_rear"]]])
             da = np.stack([Y[self.rows["jerk_front"]], Y[self.rows["jerk_rear"]]])
             yield i, j, filter_samples("Wk", self.times(speeds[i:j]), a, da, self.runs, nodes)

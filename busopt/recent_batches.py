@@ -37,17 +37,19 @@ def _key(road: tuple, buses: np.ndarray, speeds: np.ndarray) -> tuple:
     return road + (buses.shape, buses.tobytes(), speeds.tobytes())
 
 
-def recall(road: tuple, buses: np.ndarray, speeds: np.ndarray):
+def recall(road: tuple, buses: np.ndarray, speeds: np.ndarray, cut: bool = False):
     """The remembered rows ``(row, crossing, sample)`` of the batch ``(buses (n_parameters, n),
     speeds (n,))`` on the crossing ``road`` (everything :meth:`busopt.batch.Crossing.evaluate` keys a
-    batch by but its columns), or cut from a remembered batch holding every one of its columns;
-    None when no batch holds them."""
+    batch by but its columns), or, with ``cut``, cut from a remembered batch holding every one of its
+    columns; None when no batch holds them. Only ``cut`` makes a result depend on what was computed
+    before (its columns then carry that batch's stacks, within the stack's tolerance): a sweep's
+    rows must not (they are equal bit for bit on every engine)."""
     key = _key(road, buses, speeds)
     with _LOCK:
         if key in _RECENT:
             _RECENT.move_to_end(key)
             return _RECENT[key][0].copy()
-        for rows, other, B, V in reversed(_RECENT.values()):
+        for rows, other, B, V in reversed(_RECENT.values() if cut else ()):
             if other != road or B.shape[0] != buses.shape[0]:
                 continue
             where = {(v, B[:, k].tobytes()): k for k, v in enumerate(V)}

@@ -191,13 +191,15 @@ def test_a_batch_of_remembered_columns_is_cut_not_integrated(monkeypatch):
     computed = []
     evaluate = Crossing._evaluate
     monkeypatch.setattr(Crossing, "_evaluate", lambda self, *a: computed.append(1) or evaluate(self, *a))
-    part = crossing.evaluate(_vector(CITY), speeds[speeds >= 10.0], batch.ACCELERATION_ROWS)
+    part = crossing.evaluate(_vector(CITY), speeds[speeds >= 10.0], batch.ACCELERATION_ROWS, cut=True)
     assert not computed
     np.testing.assert_array_equal(part, whole[:, speeds >= 10.0])
-    # another bus, or rows the remembered batch lacks, are integrated
-    crossing.evaluate(_vector(CITY.replace(mass=CITY.mass * 1.1)), speeds[:3], batch.ACCELERATION_ROWS)
-    crossing.evaluate(_vector(CITY), speeds[:3], ("ddz_front", "tyre_force_front"))
-    assert len(computed) == 2
+    # another bus, or rows the remembered batch lacks, are integrated; without ``cut`` (a sweep's
+    # rows, which must not depend on what ran before) the part is integrated too
+    crossing.evaluate(_vector(CITY.replace(mass=CITY.mass * 1.1)), speeds[:3], batch.ACCELERATION_ROWS, cut=True)
+    crossing.evaluate(_vector(CITY), speeds[:3], ("ddz_front", "tyre_force_front"), cut=True)
+    crossing.evaluate(_vector(CITY), speeds[speeds >= 10.0], batch.ACCELERATION_ROWS)
+    assert len(computed) == 3
     batch.forget_batches()
 
 
