@@ -53,8 +53,8 @@ __all__ = ["SweepSpec", "CHOICES", "LIMIT_OUTPUTS", "OPTIMUM_OUTPUTS", "ROAD_PRE
 
 #: Rows per task. Measured (benchmarks/bench_sweep.py, 10^4 crossings, busopt's LocalCluster on the
 #: 2-core machine): a worker waits ~5-45 ms between two tasks (Dask's round trip), which at 64 rows
-#: (~70 ms a task) left each of 2 workers idle ~20 % of the time (2 workers 1.52x one); at 256
-#: 1.75x, and every engine ~20 % less CPU a crossing (stacks of 50 instead of 32).
+#: (~70 ms a task) left each of 2 workers idle ~20 % of the time (2 workers 1.58x one); at 256
+#: 1.78x (idle), and every engine ~10-20 % less CPU a crossing (stacks of 50 instead of 32).
 DEFAULT_CHUNK = 256
 _METHODS = ("random", "sobol", "csv")
 #: Largest number of rows a sweep may hold (10^8 rows x 8 columns: 6.4 GB of float64 in memory).
