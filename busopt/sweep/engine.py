@@ -40,8 +40,8 @@ from ..sensitivity.parameters import perturbed
 from ..sensitivity.samples import CrossingSampler
 from .spec import DEFAULT_CHUNK
 
-__all__ = ["SweepProblem", "ChunkResult", "sampler", "evaluate_chunk", "evaluate_chunks", "run_task", "engine_evaluator", "InProcess",
-           "DaskEngine",
+__all__ = ["SweepProblem", "ChunkResult", "sampler", "evaluate_chunk", "evaluate_chunks", "run_task",
+           "engine_evaluator", "InProcess", "DaskEngine",
            "trim_warning", "fingerprint", "WORKER_CONFIG", "open_engine", "require", "CONNECT_TIMEOUT", "ROW_ERRORS",
            "row_error"]
 
@@ -286,15 +286,16 @@ def evaluate_chunks(problem: SweepProblem, chunks: list) -> list:
     rows = [X[:, problem.numeric] for X in chunks]
     if any(_extreme(s, X).any() for X in rows):
         return [evaluate_chunk(problem, X) for X in chunks]
+    sizes = [X.shape[0] for X in rows]
     started, cpu = time.perf_counter(), time.process_time()
     try:
-        values = s.evaluate(np.concatenate(rows), blocks=tuple(X.shape[0] for X in rows))
+        values = s.evaluate(np.concatenate(rows), blocks=tuple(sizes))
     except ROW_ERRORS:
         interrupt.check()
         return [evaluate_chunk(problem, X) for X in chunks]
-    share = np.array([X.shape[0] for X in chunks]) / values.shape[0]
     seconds, cpu = time.perf_counter() - started, time.process_time() - cpu
-    parts = np.split(values, np.cumsum([X.shape[0] for X in chunks])[:-1])
+    share = np.array(sizes) / sum(sizes)  # the time, shared by rows
+    parts = np.split(values, np.cumsum(sizes)[:-1])
     return [ChunkResult(v, ("",) * v.shape[0], seconds * f, cpu * f) for v, f in zip(parts, share)]
 
 

@@ -135,9 +135,9 @@ class Progress:
 
 class ChunkWriter:
     """The store's writes on a thread of their own: a chunk's write waits ~30 ms for its fsync,
-    which, in the loop that hands out the tasks, left a 2-worker cluster short of tasks (the
-    client wrote ~30 chunks/s). ``written(rows, failed)`` is called after each write (the
-    progress counts rows on disk). :meth:`close` writes what is queued (a Ctrl-C keeps every
+    which in the loop that hands out the tasks would cap the client at ~30 chunks/s (at 2 workers
+    no change was measured: their own waits between tasks dominate; it matters as workers are
+    added). ``written(rows, failed)`` is called after each write (the progress counts rows on disk). :meth:`close` writes what is queued (a Ctrl-C keeps every
     chunk computed) and raises the first error a write met (every later write is skipped)."""
 
     def __init__(self, store: Store, written=lambda rows, failed: None):
@@ -157,7 +157,7 @@ class ChunkWriter:
             if self.error is None:
                 try:
                     self.store.write_chunk(*chunk)
-                    errors = chunk[6]
+                    errors = chunk[6]  # write_chunk's errors, '' where a row is ok
                     self.written(len(errors), sum(1 for e in errors if e))
                 except BaseException as err:  # raised again in the sweep's thread
                     self.error = err
