@@ -6,6 +6,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+# One OpenBLAS thread, set before numpy loads (here, and in every subprocess a test starts): the
+# oracles' many small scipy expm / solve calls (tests/exact.py) spent their time waking and
+# syncing BLAS threads. Measured on the idle machine: tests/test_shock_criteria.py on two pytest
+# workers 400 s with the default threads, 10.6 s with one (its two exact-oracle tests alone 61 s /
+# 4.4 s); busopt's own paths do not change (a hump speed limit 0.100 s either way).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
