@@ -28,9 +28,10 @@ INTERRUPTED = {
     # 40 speeds on a 2 km tail (40,000 samples a crossing): the signal lands inside a crossing.
     "simulate": ("[run]\ntail = 2000\nspeeds = [" + ", ".join(str(v) for v in range(1, 41)) + "]\n",
                  "simulating v = 1 m/s", 0.3),
-    # 19,001 scan speeds: the scan reports progress block by block (3,801 stacked crossings ended
-    # before the first progress line).
-    "speed-limit": ("[speed_limit]\nscan_step = 0.001\ntolerance = 0.001\n", "speed-limit cosine-section: scanned ", 0.3),
+    # 19,001 scan speeds of halfcar4 (CVODES; the half car's exact discretisation scans them in
+    # ~1.3 s, before the first progress line): the scan reports progress block by block.
+    "speed-limit": ("[run]\nmodel = \"halfcar4\"\n[speed_limit]\nscan_step = 0.001\ntolerance = 0.001\n",
+                    "speed-limit cosine-section: scanned ", 0.3),
     # The IPOPT starts run in worker threads after the design scan.
     "optimize": (None, "optimize: scanned", 0.5),
     # CasADi swallowed a Ctrl-C inside the IPOPT fits of the ODE (the study then exited 0).
