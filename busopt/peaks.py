@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["hermite_coefficients", "hermite_cubic", "hermite_basis", "hermite_interpolate", "hermite_peak", "hermite_max"]
+__all__ = ["hermite_coefficients", "hermite_cubic", "stationary_points", "hermite_basis", "hermite_interpolate",
+           "hermite_peak", "hermite_max"]
 
 
 def hermite_coefficients(f0, f1, m0, m1):
@@ -31,6 +32,21 @@ def hermite_coefficients(f0, f1, m0, m1):
 def hermite_cubic(a, b, c, f0, s):
     """``((a s + b) s + c) s + f0``: the cubic of :func:`hermite_coefficients` at ``s``."""
     return ((a * s + b) * s + c) * s + f0
+
+
+def stationary_points(a, b, c) -> list:
+    """``[(s, inside), (s, inside)]``: the two stationary points of the cubic of
+    :func:`hermite_coefficients` (roots of ``3 a s^2 + 2 b s + c``; the linear root where ``a``
+    vanishes), elementwise, and where each lies in (0, 1) (``s`` is 0 where it does not)."""
+    root = np.sqrt(np.maximum(b * b - 3 * a * c, 0.0))
+    out = []
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        quad = np.abs(a) > 1e-14 * (np.abs(b) + np.abs(c) + 1e-300)
+        for s in ((-b + root) / (3 * a), (-b - root) / (3 * a)):
+            s = np.where(quad, s, -c / (2 * b))
+            inside = np.isfinite(s) & (s > 0) & (s < 1)
+            out.append((np.where(inside, s, 0.0), inside))
+    return out
 
 
 def hermite_basis(u):
@@ -141,14 +157,8 @@ def _between_samples(tt: np.ndarray, ff: np.ndarray, dd: np.ndarray, joins: list
     f0, f1 = ff[..., :-1][where], ff[..., 1:][where]
     a, b, c = hermite_coefficients(f0, f1, m0[where], m1[where])
     peak = np.zeros(f0.shape)
-    # Stationary points of a s^3 + b s^2 + c s + f0 on (0, 1): 3a s^2 + 2b s + c = 0.
-    root = np.sqrt(np.maximum(b * b - 3 * a * c, 0.0))
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        quad = np.abs(a) > 1e-14 * (np.abs(b) + np.abs(c) + 1e-300)
-        for s in ((-b + root) / (3 * a), (-b - root) / (3 * a)):
-            s = np.where(quad, s, -c / (2 * b))
-            ok = np.isfinite(s) & (s > 0) & (s < 1)
-            peak = np.maximum(peak, np.abs(np.where(ok, hermite_cubic(a, b, c, f0, s), 0.0)))
+    for s, inside in stationary_points(a, b, c):
+        peak = np.maximum(peak, np.abs(np.where(inside, hermite_cubic(a, b, c, f0, s), 0.0)))
     full = np.zeros(candidate.shape)  # back in place: one max per series (no unbuffered ufunc.at)
     full[where] = peak
     return np.max(full, axis=-1)

@@ -29,6 +29,7 @@ from ..crossing import (OUTPUT_ROW, evaluate, model_output_row, seat_comfort, su
                         weighted_crossing_function)
 from ..models import contact_length, get_model, parameter_vector
 from ..models.common import parameter_names
+from ..peaks import hermite_coefficients, hermite_cubic, stationary_points
 from ..phases import crossing_inputs, exposure_phases, plan_phases
 from .augmented import output_derivatives, sensitivity_crossing_function
 from .parameters import road_vector_function
@@ -110,19 +111,14 @@ def _hermite_candidates(t, f, df, runs):
     idx, h = idx[bound >= ends.max() * (1 - 2 * TIE_TOLERANCE)], h[bound >= ends.max() * (1 - 2 * TIE_TOLERANCE)]
     f0, f1 = f[idx], f[idx + 1]
     m0, m1 = df[idx] * h, df[idx + 1] * h
-    a, b, c = 2 * (f0 - f1) + m0 + m1, 3 * (f1 - f0) - 2 * m0 - m1, m0
+    a, b, c = hermite_coefficients(f0, f1, m0, m1)
     best_v, best_s = np.abs(f0), np.zeros(idx.size)
     end = np.abs(f1) > best_v
     best_v, best_s = np.where(end, np.abs(f1), best_v), np.where(end, 1.0, best_s)
-    root = np.sqrt(np.maximum(b * b - 3 * a * c, 0.0))
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        quad = np.abs(a) > 1e-14 * (np.abs(b) + np.abs(c) + 1e-300)
-        for s in ((-b + root) / (3 * a), (-b - root) / (3 * a)):
-            s = np.where(quad, s, -c / (2 * b))
-            ok = np.isfinite(s) & (s > 0) & (s < 1)
-            val = np.abs(np.where(ok, ((a * s + b) * s + c) * s + f0, 0.0))
-            better = ok & (val > best_v)
-            best_v, best_s = np.where(better, val, best_v), np.where(better, s, best_s)
+    for s, inside in stationary_points(a, b, c):
+        val = np.abs(np.where(inside, hermite_cubic(a, b, c, f0, s), 0.0))
+        better = inside & (val > best_v)
+        best_v, best_s = np.where(better, val, best_v), np.where(better, s, best_s)
     return idx, best_v, best_s
 
 

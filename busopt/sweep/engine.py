@@ -32,7 +32,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import interrupt, threads
-from ..batch import THREADS
 from ..bus import Bus, ParameterError
 from ..models.common import unpack
 from ..phases import SolverOptions
@@ -388,10 +387,10 @@ class InProcess:
     dashboard = warning = None
 
     def map(self, problem: SweepProblem, tasks):
-        """``(index, ChunkResult)`` of each ``(index, X)`` of ``tasks``, in order, :data:`THREADS`
-        chunks at a time (:func:`evaluate_chunks`)."""
+        """``(index, ChunkResult)`` of each ``(index, X)`` of ``tasks``, in order,
+        :data:`busopt.threads.THREADS` chunks at a time (:func:`evaluate_chunks`)."""
         tasks = iter(tasks)
-        while group := list(itertools.islice(tasks, THREADS)):
+        while group := list(itertools.islice(tasks, threads.THREADS)):
             for (index, _), result in zip(group, evaluate_chunks(problem, [X for _, X in group])):
                 yield index, result
             interrupt.check()
